@@ -12,7 +12,9 @@ Sections (each prints a table: variant, error, time):
   per-point RMS error at rho = 0.9 (target <= 2 % in <= 30 s), per variant.
 * enclosures: closed box and sphere, rho up to 0.95, area average against Phi / (A (1 - rho)).
 * convergence: error against photon count (1e5, 1e6, 1e7): the error must fall.
-* options: radius strategy, kernel, boundary correction, cache, gather refresh (room, rho = 0.9).
+* options: radius strategy, kernel, boundary correction, cache, gather refresh, k (room, Sobolev).
+* surface: values at every face corner of the room from the map (the false-colour view), per face
+  mean against the converged radiosity.
 
 Per-point reference for the room: exact direct light at the grid point plus the reflected part
 of the flux-conserving 0.25 m radiosity (`BoxRadiosity(..., "exact")`, converged to 0.003 %);
@@ -284,11 +286,12 @@ def bench_options(args):
         ("default", {}),
         ("strategy: fixed radius", {"strategy": "radius"}),
         ("kernel: biweight", {"kernel": "biweight"}),
-        ("no boundary correction", {"boundary_correction": False}),
+        ("boundary: renormalise only", {"boundary_correction": "renormalise"}),
+        ("no boundary correction", {"boundary_correction": "none"}),
         ("no irradiance cache", {"cache": False}),
         ("fixed gather rays (no refresh)", {"gather_refresh": False}),
-        ("k = 24 at gather hits", {"photons_per_kernel": 24}),
-        ("k = 96 at gather hits", {"photons_per_kernel": 96}),
+        ("k = 48 at gather hits", {"photons_per_kernel": 48}),
+        ("k = 192 at gather hits", {"photons_per_kernel": 192}),
     ]
     rows = []
     scene = scenes.paper_room(0.9)
@@ -314,12 +317,66 @@ def bench_options(args):
                                                            "mean rel. SE"], rows)  # fmt: skip
 
 
+# --- values on every surface -------------------------------------------------------------------
+def bench_surface(args):
+    """Face-corner values of the whole room from the map (no gathering), for the false-colour view.
+
+    Per face, the reflected part of the corner values' area-weighted mean, (1/A) sum_corners
+    (A_tri / 3) (E - E_direct), against the converged radiosity's reflected face mean (the
+    reflected field is smooth, so the corner quadrature adds little; the direct part's own
+    quadrature error on the scalloped walls would not say anything about the map). Every
+    corner on a room edge or in a room corner relies on the boundary correction."""
+    rows = []
+    photons = 300_000 if args.quick else 1_000_000
+    data = json.loads((SHARED / "reference" / "paper_room.json").read_text())
+    lum = data["luminaire"]
+    lums = PointLuminaires(lum["positions"], lum["gamma_deg"], lum["cd"])
+    for rho in (0.5, 0.9):
+        scene = scenes.paper_room(rho, cell_m=0.5)
+        surf = scene.surfaces
+        tris = surf.triangles_m.astype(np.float64)
+        corners = tris.reshape(-1, 3)
+        tri_of = np.repeat(np.arange(surf.count), 3)
+        normals = np.repeat(surf.normals(), 3, axis=0)  # inward: the lit side
+        area = np.repeat(surf.areas_m2() / 3.0, 3)
+        # exact direct light a hair inside each corner's face (as surface_illuminance moves them)
+        inside = corners + 1e-3 * (np.repeat(tris.mean(axis=1), 3, axis=0) - corners)
+        e_dir = np.zeros(corners.shape[0])
+        for nvec in np.unique(normals.round(6), axis=0):
+            sel = np.all(np.isclose(normals, nvec), axis=1)
+            e_dir[sel] = lums.illuminance(inside[sel], nvec)
+        room_reference(rho)
+        sol = _ROOM_REF["box"].solve(_ROOM_REF["ed"], rho)
+        names = surf.object_names
+        weights = {name: area * (surf.object_id[tri_of] == k) for k, name in enumerate(names)}
+        for direct in ("map", "exact"):
+            t = time.perf_counter()
+            res = surface_illuminance(scene, corners, normals, PhotonMapSettings(photons=photons), triangles=tri_of,
+                                      direct=direct, averages=weights)  # fmt: skip
+            t = time.perf_counter() - t
+            devs = []
+            for name in names:
+                w = weights[name] / weights[name].sum()
+                v, se = res.averages[name]
+                refl = v - float(w @ e_dir)
+                ref = float(np.mean(sol[name] - sol["direct"][name]))
+                devs.append(f"{name} {100 * (refl / ref - 1):+.2f} % ({(refl - ref) / se:+.1f})")
+            rows.append([f"{rho:.1f}", direct, f"{corners.shape[0]:,}", f"{t:.1f} s", "; ".join(devs)])
+    table(
+        f"Values at every face corner of the room (0.5 m mesh), straight from the map, {photons:,} photons: "
+        "reflected part of each face's mean against the converged radiosity (z in SE)",
+        ["rho", "direct light", "points", "time", "deviation of each face's reflected mean (z)"],
+        rows,
+    )
+
+
 SECTIONS = {
     "sobolev": bench_sobolev,
     "room": bench_room,
     "enclosures": bench_enclosures,
     "convergence": bench_convergence,
     "options": bench_options,
+    "surface": bench_surface,
 }
 
 

@@ -104,6 +104,20 @@ def kernel_mass_within(u: np.ndarray, kind: str = "epanechnikov") -> np.ndarray:
     raise ValueError(f"unknown kernel {kind!r}; choose one of {', '.join(KERNELS)}")
 
 
+def kernel_radial_moments(u: np.ndarray, kind: str = "epanechnikov") -> tuple[np.ndarray, np.ndarray]:
+    """2 pi Integral_0^u k(s) s^2 ds and 2 pi Integral_0^u k(s) s^3 ds for the unit-radius kernel k:
+    the first and second moments of the kernel's mass along a direction, out to u r."""
+    u = np.clip(u, 0.0, 1.0)
+    u2 = u * u
+    if kind == "epanechnikov":
+        return 4.0 * u * u2 * (1.0 / 3.0 - u2 / 5.0), u2 * u2 * (1.0 - 2.0 * u2 / 3.0)
+    if kind == "biweight":
+        m1 = 6.0 * u * u2 * (1.0 / 3.0 - 2.0 * u2 / 5.0 + u2 * u2 / 7.0)
+        m2 = 6.0 * u2 * u2 * (0.25 - u2 / 3.0 + u2 * u2 / 8.0)
+        return m1, m2
+    raise ValueError(f"unknown kernel {kind!r}; choose one of {', '.join(KERNELS)}")
+
+
 def kernel_variance_factor(kind: str = "epanechnikov") -> float:
     """pi r^2 Integral K_r^2 dA: the relative variance of an estimate is this / (photons in the disc)."""
     return {"epanechnikov": 4.0 / 3.0, "biweight": 9.0 / 5.0}[kind]
@@ -120,6 +134,8 @@ class SurfaceBoundary:
     extent_m: np.ndarray  # (N, Q) float32
     reach_m: np.ndarray  # (N,) the largest radius the probes cover
     rays: int
+    #: (N, Q) the probe directions' angles in the frame `orthonormal_basis(normals)`
+    phi: np.ndarray | None = None
 
     def fraction(self, radii_m: np.ndarray, kind: str = "epanechnikov", index=None) -> np.ndarray:
         """F(y, r): the part of the kernel's mass on the surface, for radii <= reach."""
@@ -127,6 +143,39 @@ class SurfaceBoundary:
         r = np.asarray(radii_m, np.float64)
         u = np.minimum(ext, r[:, None]) / np.maximum(r, 1e-300)[:, None]
         return np.maximum(kernel_mass_within(u, kind).mean(axis=1), MIN_FRACTION)
+
+    def linear_correction(self, radii_m: np.ndarray, kind: str = "epanechnikov"):
+        """(F, beta): the local-linear boundary kernel K (1 - beta . u) / (F - beta . a1), u = offset / r.
+
+        With a0 = F, a1 = Integral_in u K, A2 = Integral_in u u^T K over the part of the disc on
+        the surface (from the probed extents), beta = A2^-1 a1 makes the estimate exact for a
+        linearly varying irradiance (Jones 1993): the plain renormalisation by F leaves a
+        first-order bias g . a1 / a0 (about 0.34 r times the gradient at a straight edge).
+        Where the disc is whole a1 = 0 and this is the plain kernel. Returns the 2-D beta in the
+        frame (t, b) of `orthonormal_basis(normals)` and the denominator F - beta . a1.
+        """
+        r = np.asarray(radii_m, np.float64)
+        n = r.size
+        if self.phi is None:
+            return self.fraction(r, kind), np.zeros((n, 2))
+        u = np.minimum(self.extent_m, r[:, None]) / np.maximum(r, 1e-300)[:, None]
+        a0 = kernel_mass_within(u, kind).mean(axis=1)
+        m1, m2 = kernel_radial_moments(u, kind)
+        c, s = np.cos(self.phi), np.sin(self.phi)
+        a1 = np.stack([(m1 * c).mean(axis=1), (m1 * s).mean(axis=1)], axis=1)
+        axx, axy, ayy = (m2 * c * c).mean(axis=1), (m2 * c * s).mean(axis=1), (m2 * s * s).mean(axis=1)
+        det = axx * ayy - axy * axy
+        whole = np.all(np.isinf(self.extent_m) | (self.extent_m >= r[:, None]), axis=1)
+        ok = ~whole & (det > 1e-6 * np.maximum(axx + ayy, 1e-300) ** 2) & (a0 > MIN_FRACTION)
+        beta = np.zeros((n, 2))
+        safe = np.where(ok, det, 1.0)
+        beta[:, 0] = np.where(ok, (ayy * a1[:, 0] - axy * a1[:, 1]) / safe, 0.0)
+        beta[:, 1] = np.where(ok, (axx * a1[:, 1] - axy * a1[:, 0]) / safe, 0.0)
+        denom = a0 - np.einsum("ij,ij->i", beta, a1)
+        bad = ~(denom > 0.25 * a0)  # an ill-conditioned fit: plain renormalisation instead
+        beta[bad] = 0.0
+        denom = np.where(bad, a0, denom)
+        return np.maximum(denom, MIN_FRACTION), beta
 
     @staticmethod
     def none(n: int) -> "SurfaceBoundary":
@@ -215,7 +264,8 @@ def probe_boundary(
             # the distance to the edge (`open_probes` halvings: resolution reach / 2^(steps+1))
             pi, qi = np.repeat(idx, q), np.tile(np.arange(q), idx.size)
             lo = np.zeros(pi.size)
-            hi = reach[pi].copy()
+            # up to the wall the tangent ray found (just short of it), else the full reach
+            hi = np.minimum(reach[pi], 0.999 * ext[pi, qi])
             on = _on_surface(caster, positions, normals, u, height, pi, qi, hi, tri_normals, cos_tolerance)
             rays += pi.size
             open_ = ~on
@@ -230,7 +280,7 @@ def probe_boundary(
                 hi = np.where(on, hi, mid)
             if pi.size:
                 ext[pi, qi] = np.minimum(ext[pi, qi], 0.5 * (lo + hi))
-    return SurfaceBoundary(ext.astype(np.float32), reach, rays)
+    return SurfaceBoundary(ext.astype(np.float32), reach, rays, phi.astype(np.float32))
 
 
 class PhotonMap:
@@ -351,8 +401,13 @@ class PhotonMap:
         radii_m: np.ndarray,
         fraction: np.ndarray | None = None,
         expected_count: float = 64.0,
+        beta: np.ndarray | None = None,
     ) -> np.ndarray:
-        """(N, batches) irradiance estimates, lux: each batch's photons on their own (full flux each)."""
+        """(N, batches) irradiance estimates, lux: each batch's photons on their own (full flux each).
+
+        `fraction` normalises each point's kernel (the boundary correction); with `beta` (N, 2)
+        too, the kernel is the local-linear boundary kernel (see SurfaceBoundary.linear_correction).
+        """
         y = np.ascontiguousarray(y, np.float64)
         n_pts = y.shape[0]
         out = np.zeros((n_pts, self.batches))
@@ -390,6 +445,17 @@ class PhotonMap:
                 s2 = (dd * dd - h * h) / (rr * rr)
                 ok = (np.abs(h) <= self.tau * rr) & (np.einsum("ij,ij->i", q[:, 3:6], nr) >= self.cos_tol) & (s2 < 1.0)
                 w = np.where(ok, kernel_profile(s2, self.kernel) * q[:, 6] / (ri * ri * frac[idx])[rows], 0.0)
+                if beta is not None:
+                    bi = beta[idx]
+                    lin = np.flatnonzero(np.any(bi != 0.0, axis=1))
+                    if lin.size:  # points near a boundary: the linear factor (1 - beta . u)
+                        t, b = orthonormal_basis(n[idx[lin]])
+                        sel = np.flatnonzero(np.isin(rows, lin))
+                        loc = np.searchsorted(lin, rows[sel])
+                        delta = q[sel, :3] - y[idx][rows[sel]]
+                        ut = np.einsum("ij,ij->i", delta, t[loc]) / rr[sel]
+                        ub = np.einsum("ij,ij->i", delta, b[loc]) / rr[sel]
+                        w[sel] *= 1.0 - (bi[lin[loc], 0] * ut + bi[lin[loc], 1] * ub)
                 slot = rows * self.batches + q[:, 7].astype(np.int64)
                 sums = np.bincount(slot, weights=w, minlength=idx.size * self.batches)
                 sums = sums.reshape(idx.size, self.batches)

@@ -142,14 +142,23 @@ def cast_gather_rays(
         keep = np.flatnonzero(h.hit)
         keep = keep[reflectance[tri[keep]] > 0.0]
         tri = tri[keep]
-        p = o[keep] + h.distance_m[keep][:, None] * d[keep]
         nrm = tri_normals[tri]
-        # on the triangle's plane exactly (Embree's distance is float32)
+        # The hit along the ray from the point itself, not from the offset origin, on the
+        # triangle's plane exactly (Embree's distance is float32). The offset (epsilon_m, relative
+        # to the scene's size) would otherwise move the viewpoint: 0.8 mm in Sobolev's 400 m
+        # planes is 0.08 % of their 1 m gap, +0.15 % on a gathered peak.
+        x = np.repeat(positions[lo:hi], cells, axis=0)[keep]
+        dk = d[keep]
+        cos = np.einsum("ij,ij->i", dk, nrm)
+        t = np.einsum("ij,ij->i", tri_anchor[tri] - x, nrm) / np.where(np.abs(cos) > 1e-12, cos, 1.0)
+        p = o[keep] + h.distance_m[keep][:, None] * dk
         p -= np.einsum("ij,ij->i", p - tri_anchor[tri], nrm)[:, None] * nrm
+        exact = (np.abs(cos) > 1e-6) & (t > 0.0)
+        p[exact] = x[exact] + t[exact, None] * dk[exact]
         facing = np.einsum("ij,ij->i", nrm, d[keep]) > 0.0
         nrm = np.where(facing[:, None], -nrm, nrm)
         pt, cell = np.divmod(keep, cells)
-        parts.append((pt + lo, cell, p, nrm, tri, reflectance[tri], h.distance_m[keep]))
+        parts.append((pt + lo, cell, p, nrm, tri, reflectance[tri], np.where(exact, t, h.distance_m[keep])))
     cat = [np.concatenate([q[k] for q in parts]) for k in range(7)]
     return GatherHits(*cat, points=n_pts, cells=cells, rays=n_pts * cells)
 

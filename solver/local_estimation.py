@@ -47,6 +47,8 @@ from .scene import CalculationPoints, Scene, SceneError
 
 _PAIRS_PER_BLOCK = 1 << 20
 _PAIRS_IN_CACHE = 1 << 15
+#: collisions of the pilot that sets the far-collision roulette threshold (see _cull_far)
+_PILOT = 512
 
 
 @dataclass(frozen=True)
@@ -74,6 +76,13 @@ class LocalEstimationSettings:
     #: (the kernel is large there), metres (None: 10% of the scene's mean free path)
     exhaustive_radius_m: float | None = None
     split_factor: float = 10.0
+    #: photon weights: absorption weighting down to this fraction of the emitted weight, then
+    #: roulette (1.0: pure roulette with survival rho; see photon_tracer)
+    weight_floor: float = 1.0
+    #: bounces whose roulette and reflected direction come from the photons' scrambled Sobol'
+    #: rows, jointly with emission (0: pseudo-random chains, lattice emission; see photon_tracer);
+    #: measured: Sobolev's per-batch variance 1.5x lower, the room's RMS 0.59 -> 0.51 % at no cost
+    qmc_bounces: int = 8
     seed: int = 0
     threads: int = 2
 
@@ -205,13 +214,17 @@ class _ReflectedEstimator:
 
     def batch(self, col: Collisions, rng_seed: np.random.SeedSequence) -> np.ndarray:
         """One independent estimate of the reflected illuminance at every point."""
+        a = col.flux_lm * col.reflectance / np.pi
+        return self.batch_arrays(col.position_m, col.normal, a, rng_seed)
+
+    def batch_arrays(self, y, ny, a, rng_seed: np.random.SeedSequence) -> np.ndarray:
+        """`batch` from the collisions' positions, normals and re-emitted flux / pi (lm)."""
         p_count = self.x.shape[0]
-        useful = (col.reflectance > 0.0) & (col.flux_lm > 0.0)
+        useful = a > 0.0
         if self.plane is not None:
-            useful &= col.position_m @ self.plane[0] > self.plane[1] + self.caster.epsilon_m
-        y = col.position_m[useful]
-        ny = col.normal[useful]
-        a = col.flux_lm[useful] * col.reflectance[useful] / np.pi
+            useful &= y @ self.plane[0] > self.plane[1] + self.caster.epsilon_m
+        if not useful.all():
+            y, ny, a = y[useful], ny[useful], a[useful]
         pool = a.size
         if pool == 0 or p_count == 0:
             return np.zeros(p_count)
@@ -248,6 +261,38 @@ class _ReflectedEstimator:
             out += self._close_pairs(y, ny, a, close_rng, threshold)
         return out
 
+    def _cull_far(self, x, nx, y, ny, a, rng):
+        """Russian roulette on whole collisions that are far from every point of the block.
+
+        No pair of collision j can contribute more than a_j / d_j^2 (cosines <= 1), d_j its
+        distance to the block's bounding box. With T the smallest per-point roulette threshold
+        (from a random pilot of collisions, kept whole), j survives with p = min(1, bound / T)
+        and then carries a_j / p: unbiased, and since a surviving far pair is then still at most
+        T, the pair roulette that follows keeps it with probability c / t and counts t, as it
+        would have without this step. What is saved is the pair arithmetic of the collisions
+        that die, most of the pool when the points are compact and the collisions spread
+        (Sobolev's 400 m planes: the points span 2 m).
+        """
+        n = a.size
+        pilot = rng.choice(n, _PILOT, replace=False)
+        d = y[pilot][None, :, :] - x[:, None, :]
+        r2 = np.maximum(np.einsum("ijk,ijk->ij", d, d), 1e-300)
+        c = np.maximum(np.einsum("ijk,ik->ij", d, nx), 0.0) * np.maximum(-np.einsum("ijk,jk->ij", d, ny[pilot]), 0.0)
+        c *= a[pilot][None, :] / (r2 * r2)
+        count = np.count_nonzero(c, axis=1)
+        t = self.s.roulette * c.sum(axis=1) / np.maximum(count, 1)
+        if not np.any(count > 0):
+            return y, ny, a
+        big_t = float(t[count > 0].min())
+        lo_box, hi_box = x.min(axis=0), x.max(axis=0)
+        gap = np.maximum(lo_box - y, 0.0) + np.maximum(y - hi_box, 0.0)
+        bound = a / np.maximum(np.einsum("ij,ij->i", gap, gap), 1e-300)
+        rest = np.ones(n, bool)
+        rest[pilot] = False
+        keep = ~rest | (rng.random(n) * big_t < bound)
+        scale = np.where(rest, np.maximum(1.0, big_t / bound), 1.0)
+        return y[keep], ny[keep], (a * scale)[keep]
+
     def _block(self, lo, hi, y, ny, a, m, rng) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
         """Reflected illuminance at points lo:hi from m collisions (all, or a random subset).
 
@@ -260,6 +305,8 @@ class _ReflectedEstimator:
         if m < pool:  # one random subset for this block of points, re-weighted
             j = rng.integers(0, pool, size=m)
             y, ny, a = y[j], ny[j], a[j] * (pool / m)
+        if self.s.roulette > 0.0 and a.size > 4 * _PILOT:
+            y, ny, a = self._cull_far(x, nx, y, ny, a, rng)
         if a.size == 0:
             return np.zeros(b), np.zeros(b), (0, 0)
         # Centre on the block so the expansion of r^2 below keeps its digits in site coordinates.
@@ -342,7 +389,7 @@ def local_estimation(
     ).illuminance_lux
     eps = s.epsilon_m if s.epsilon_m is not None else 0.005 * mean_free_path_m(scene)
     eps = max(eps, 10.0 * caster.epsilon_m)
-    tracer = PhotonTracer(scene.surfaces, caster)
+    tracer = PhotonTracer(scene.surfaces, caster, weight_floor=s.weight_floor, qmc_bounces=s.qmc_bounces)
     radius = s.exhaustive_radius_m if s.exhaustive_radius_m is not None else 0.2 * mean_free_path_m(scene)
     radius = max(radius, 2 * s.near_factor * eps)
     # one estimator per calculation surface: each filters the collisions its plane cannot see
@@ -361,15 +408,19 @@ def local_estimation(
         size = s.min_batches if b == 0 else min(s.max_batches - b, max(1, s.min_batches // 2))
         photon_seed = int(streams[b].generate_state(1)[0])
         col = tracer.trace(scene.luminaires, s.photons_per_batch, seed=photon_seed, batches=size)
-        order = np.argsort(col.batch, kind="stable")
-        col = col.select(order)
-        edges = np.searchsorted(col.batch, np.arange(size + 1))
+        # only what the estimate needs, grouped by batch (one gather instead of all fields)
+        a_all = col.flux_lm * col.reflectance / np.pi
+        kept = np.flatnonzero(a_all > 0.0)
+        order = kept[np.argsort(col.batch[kept], kind="stable")]
+        y_all, ny_all, a_all = col.position_m[order], col.normal[order], a_all[order]
+        edges = np.searchsorted(col.batch[order], np.arange(size + 1))
+        del col
 
-        def one_batch(k: int, col=col, edges=edges, b=b) -> np.ndarray:
-            one = col.select(slice(edges[k], edges[k + 1]))
+        def one_batch(k: int, y_all=y_all, ny_all=ny_all, a_all=a_all, edges=edges, b=b) -> np.ndarray:
+            part = slice(edges[k], edges[k + 1])
             estimate = np.zeros(pts.count)
             for (g, estimator), stream in zip(estimators, streams[b + k].spawn(len(estimators)), strict=True):
-                estimate[g] = estimator.batch(one, stream)
+                estimate[g] = estimator.batch_arrays(y_all[part], ny_all[part], a_all[part], stream)
             return estimate
 
         # batches are independent: two at a time on two threads (each then runs single-threaded)

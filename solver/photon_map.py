@@ -89,7 +89,7 @@ class PhotonMapSettings:
     #: "count": pass-1 radius of the k nearest photons; "radius": a fixed pass-1 radius
     strategy: str = "count"
     #: k for the gather hits (fixed count), all batches of a pass together
-    photons_per_kernel: int = 48
+    photons_per_kernel: int = 96
     #: k for estimates at the points themselves (the paper variant's direct light, surface values)
     photons_per_kernel_points: int = 200
     #: the fixed pass-1 radius (strategy "radius"), metres; None: the radius holding about k photons
@@ -102,8 +102,10 @@ class PhotonMapSettings:
     #: surface-bound test: photon normal . point normal >= cos_tolerance, |offset| <= plane_tolerance r
     cos_tolerance: float = 0.9
     plane_tolerance: float = 0.1
-    #: boundary correction by probe rays (directions around each point; bisection steps at open edges)
-    boundary_correction: bool = True
+    #: boundary correction by probe rays (directions around each point; bisection steps at open
+    #: edges): "linear" (local-linear boundary kernel: no first-order bias at edges), "renormalise"
+    #: (divide by the part of the kernel on the surface), or "none"
+    boundary_correction: str = "linear"
     boundary_directions: int = 16
     open_edge_probes: int = 4
     #: gather grid side: side^2 cells (rays) per gathering point and pass, even; None: as many
@@ -116,7 +118,7 @@ class PhotonMapSettings:
     cache: bool | str = "auto"
     cache_min_rays: int = 150_000
     #: Ward's accuracy a: records cover a x (harmonic mean distance)
-    cache_accuracy: float = 0.15
+    cache_accuracy: float = 0.3
     #: pilot rays per point for the harmonic mean distance: side^2
     cache_pilot_side: int = 6
     #: stop once every point's relative standard error is below this (None: use all photons)
@@ -151,6 +153,8 @@ class PhotonMapSettings:
             raise SceneError("the largest kernel radius must be positive")
         if (self.photons_per_pass is not None and self.photons_per_pass < 1000) or self.hits_per_pass < 1000:
             raise SceneError("a pass needs at least 1,000 photons (and hits)")
+        if self.boundary_correction not in ("linear", "renormalise", "none"):
+            raise SceneError(f"boundary correction {self.boundary_correction!r}: linear, renormalise or none")
         if not self.cache_accuracy > 0.0 or self.gather_rays < 1 or self.boundary_directions < 1:
             raise SceneError("cache accuracy, gather rays and boundary directions must be positive")
         return self
@@ -304,7 +308,7 @@ class _Run:
 
     def probe(self, positions, normals, triangles, reach) -> SurfaceBoundary:
         s = self.s
-        if not s.boundary_correction:
+        if s.boundary_correction == "none":
             return SurfaceBoundary.none(positions.shape[0])
         t = time.perf_counter()
         b = probe_boundary(
@@ -340,8 +344,12 @@ class _Site:
         if self.boundary is None:  # probed once, as far as the largest radius this site will use
             self.boundary = run.probe(self.positions, self.normals, self.triangle, r)
         t = time.perf_counter()
-        frac = self.boundary.fraction(r, run.s.kernel)
-        out = pmap.estimate(self.positions, self.normals, r, frac, expected_count=self.k * factor**2)
+        beta = None
+        if run.s.boundary_correction == "linear":
+            frac, beta = self.boundary.linear_correction(r, run.s.kernel)
+        else:
+            frac = self.boundary.fraction(r, run.s.kernel)
+        out = pmap.estimate(self.positions, self.normals, r, frac, expected_count=self.k * factor**2, beta=beta)
         run.times["density"] += time.perf_counter() - t
         return out
 

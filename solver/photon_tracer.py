@@ -8,10 +8,28 @@ Shared by the two multiple-reflection methods (local estimations, photon maps).
   photon carries flux  w = scale * I(l) / (pdf(l) * n_l)  lm, which is
   Phi_l / n_l for an exact sampler.
 * Transport (the paper's Markov chain): at every hit the collision is recorded,
-  then the photon survives with probability rho (Russian roulette) and leaves in
-  a cosine-distributed direction on the side it arrived from. Survivors keep
-  their weight, so the estimate is unbiased and there is no bounce cap: at
-  rho = 0.9 a chain has on average 10 collisions and some have 100+.
+  then the photon leaves in a cosine-distributed direction on the side it
+  arrived from carrying rho w (absorption weighting) while that stays above
+  `weight_floor` times its emitted weight; below the floor Russian roulette
+  decides: it survives with probability rho w / floor and then carries the
+  floor. Unbiased, and there is no bounce cap: at rho = 0.9 a chain has on
+  average 10 + ln(floor) / ln(rho) collisions and some have 100+.
+  `weight_floor = 1` is pure roulette with survival rho (the paper's chain).
+  Why a floor below 1: with pure roulette the number of collisions of a chain
+  is geometric, and that fluctuation of the total reflected flux moves every
+  point's estimate together (in Sobolev's problem at 1e5 photons it is most
+  of the error); weighting removes it for the first bounces, which carry most
+  of the flux, at the price of more (cheaper-to-use) collisions.
+* Quasi-random chains (`qmc_bounces` = K > 0): each luminaire's photons of a
+  piece take the rows of one scrambled Sobol' point set (Owen-type scrambling,
+  so every row is uniform and the estimate stays unbiased, and independent
+  sets make independent batches). Dimensions 0-1 give the emitted direction
+  (by inversion, `directions_from_uniforms`), 2-4 the point on the opening,
+  and 3 per bounce the roulette and the reflected direction of the first K
+  bounces; later bounces use the pseudo-random stream. Why: the photons then
+  cover the (direction, first reflections) space evenly, not only the emitted
+  directions: in Sobolev's problem this cuts the variance of the reflected
+  illuminance 2-3 times at equal cost.
 * Wavefront: all live photons of a chunk advance one bounce per batched Embree
   call; chunks bound the memory; each chunk draws from its own random stream,
   so results depend only on the seed and the chunk size.
@@ -23,10 +41,11 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import qmc
 
 from .control import RunControl, control_or_default
 from .raytrace import RayCaster
-from .sampling import cosine_hemisphere
+from .sampling import cosine_hemisphere, cosine_hemisphere_from
 from .scene import Luminaire, SceneError, Surfaces
 
 #: photons traced together in one wavefront
@@ -98,33 +117,74 @@ def allocate_photons(luminaires: tuple[Luminaire, ...], n_photons: int) -> np.nd
     return n
 
 
-def _emit(luminaires, counts: np.ndarray, totals: np.ndarray, rng: np.random.Generator):
-    """Origins, directions (world) and flux weights (lm) of `counts` photons per luminaire.
+def sobol_rows(rng: np.random.Generator, n: int, dims: int) -> np.ndarray:
+    """n rows of a freshly scrambled Sobol' set in [0, 1)^dims (each row uniform on its own).
+
+    The first n points of a 2^m set (m the smallest with 2^m >= n): any n is allowed, the
+    set's balance is best when n is a power of 2.
+    """
+    m = max(0, int(np.ceil(np.log2(max(n, 1)))))
+    return qmc.Sobol(dims, scramble=True, seed=rng).random_base2(m)[:n]
+
+
+def _emit(luminaires, counts: np.ndarray, totals: np.ndarray, rng: np.random.Generator, qmc_bounces: int = 0):
+    """Origins, directions (world), flux weights (lm) of `counts` photons per luminaire, and
+    with qmc_bounces K > 0 their quasi-random uniforms for the first K bounces (n, 3K).
 
     `totals` is the number of photons each luminaire emits over the whole run (all chunks):
     the weights divide by it, so the run's photons together carry the luminaire's flux.
     """
-    origins, directions, weights = [], [], []
-    for lum, n, total in zip(luminaires, counts, totals, strict=True):
+    origins, directions, weights, bounce_u = [], [], [], []
+    if qmc_bounces > 0:
+        # one scrambled set for the piece, consecutive rows to each luminaire (a fresh set per
+        # luminaire costs ~3 ms to scramble: seconds for a hundred luminaires and many batches)
+        all_rows = sobol_rows(rng, int(np.sum(counts)), 5 + 3 * qmc_bounces)
+        first = np.concatenate([[0], np.cumsum(counts)])
+    for k, (lum, n, total) in enumerate(zip(luminaires, counts, totals, strict=True)):
         if n == 0:
             continue
-        # stratified where the distribution offers it (same density, evenly spread directions)
-        sampler = getattr(lum.distribution, "sample_directions_stratified", lum.distribution.sample_directions)
-        d_local, pdf = sampler(rng, int(n))
+        n = int(n)
+        inversion = getattr(lum.distribution, "directions_from_uniforms", None)
+        if qmc_bounces > 0:
+            rows = all_rows[first[k] : first[k] + n]
+            if inversion is not None:
+                d_local, pdf = inversion(rows[:, :2])
+            else:  # a distribution that only samples: its own directions, the rows for the rest
+                d_local, pdf = lum.distribution.sample_directions(rng, n)
+            offsets = (rows[:, 2:5] - 0.5) * lum.opening_m
+            bounce_u.append(rows[:, 5:])
+        else:
+            # stratified where the distribution offers it (same density, evenly spread directions)
+            sampler = getattr(lum.distribution, "sample_directions_stratified", lum.distribution.sample_directions)
+            d_local, pdf = sampler(rng, n)
+            offsets = (rng.random((n, 3)) - 0.5) * lum.opening_m
         intensity = lum.distribution.intensity_cd(d_local)
         with np.errstate(divide="ignore", invalid="ignore"):
             w = np.where(pdf > 0.0, lum.scale * intensity / pdf, 0.0) / total
-        offsets = (rng.random((int(n), 3)) - 0.5) * lum.opening_m
         origins.append(lum.position_m + offsets @ lum.rotation.T)
         directions.append(lum.to_world(d_local))
         weights.append(w)
-    return np.concatenate(origins), np.concatenate(directions), np.concatenate(weights)
+    u = np.concatenate(bounce_u) if bounce_u else None
+    return np.concatenate(origins), np.concatenate(directions), np.concatenate(weights), u
 
 
 class PhotonTracer:
     """Traces photon paths through diffuse surfaces (see the module docstring)."""
 
-    def __init__(self, surfaces: Surfaces, caster: RayCaster | None = None, threads: int = 2):
+    def __init__(
+        self,
+        surfaces: Surfaces,
+        caster: RayCaster | None = None,
+        threads: int = 2,
+        weight_floor: float = 1.0,
+        qmc_bounces: int = 0,
+    ):
+        if not 0.0 < weight_floor <= 1.0:
+            raise SceneError(f"the roulette weight floor must be in (0, 1], got {weight_floor}")
+        if not 0 <= int(qmc_bounces) <= 64:
+            raise SceneError(f"quasi-random bounces must be in 0..64, got {qmc_bounces}")
+        self.weight_floor = float(weight_floor)
+        self.qmc_bounces = int(qmc_bounces)
         self.surfaces = surfaces
         self.threads = max(1, int(threads))
         self.caster = caster or RayCaster(surfaces.triangles_m)
@@ -180,10 +240,12 @@ class PhotonTracer:
 
         def run(wave):
             rng = np.random.default_rng(wave[0][2])
-            emitted = [_emit(luminaires, sub, counts, np.random.default_rng(st)) + (b,) for (b, sub), st, _ in wave]
+            k = self.qmc_bounces
+            emitted = [_emit(luminaires, sub, counts, np.random.default_rng(st), k) + (b,) for (b, sub), st, _ in wave]
             o, d, w = (np.concatenate([e[j] for e in emitted]) for j in range(3))
-            tag = np.concatenate([np.full(e[2].size, e[3], np.int32) for e in emitted])
-            out = self._trace_chunk(o, d, w, tag, rng, int(w.size))
+            u = np.concatenate([e[3] for e in emitted]) if k > 0 else None
+            tag = np.concatenate([np.full(e[2].size, e[4], np.int32) for e in emitted])
+            out = self._trace_chunk(o, d, w, tag, rng, int(w.size), u)
             done[0] += len(wave)
             control.report(done[0] / len(pieces), "tracing photons")
             return out
@@ -195,18 +257,26 @@ class PhotonTracer:
             parts = [run(w) for w in waves]
         return Collisions.concatenate(parts)
 
-    def _trace_chunk(self, origins, dirs, w, tag, rng, photons: int) -> Collisions:
+    def _trace_chunk(self, origins, dirs, w, tag, rng, photons: int, bounce_u=None) -> Collisions:
+        """Follow one wavefront; bounce_u (n, 3K): the photons' quasi-random uniforms, bounces < K."""
         caster, surf = self.caster, self.surfaces
+        floor = self.weight_floor * w  # each photon's roulette floor, lm
+        row = np.arange(w.size)  # each photon's row of bounce_u
+        k_qmc = 0 if bounce_u is None else bounce_u.shape[1] // 3
         out = {f: [] for f in _ARRAY_FIELDS}
         escaped = 0.0
         bounce = 0
         while origins.shape[0] and bounce < _SAFETY_BOUNCES:
             hits = caster.closest_hit(origins, dirs)
-            miss = ~hits.hit
-            escaped += float(w[miss].sum())
-            tri = hits.triangle[~miss]
-            o, d, w, tag = origins[~miss], dirs[~miss], w[~miss], tag[~miss]
-            p = o + hits.distance_m[~miss][:, None] * d
+            hit = hits.hit
+            if hit.all():  # closed rooms: skip six gathers per bounce
+                tri, d, dist = hits.triangle, dirs, hits.distance_m
+                p = origins + dist[:, None] * d
+            else:
+                escaped += float(w[~hit].sum())
+                tri, d, dist = hits.triangle[hit], dirs[hit], hits.distance_m[hit]
+                w, tag, floor, row = w[hit], tag[hit], floor[hit], row[hit]
+                p = origins[hit] + dist[:, None] * d
             n = self.normals[tri]
             # Embree's distance is float32: put the hit back onto its triangle's plane, so a
             # collision is exactly coplanar with points on the same surface (zero kernel).
@@ -222,9 +292,19 @@ class PhotonTracer:
             out["triangle"].append(tri)
             out["bounce"].append(np.full(tri.size, bounce, np.int32))
             out["batch"].append(tag)
-            survive = rng.random(tri.size) < rho
-            p, n, w, tag = p[survive], n[survive], w[survive], tag[survive]
-            dirs = cosine_hemisphere(rng, n)
+            # absorption weighting above the floor, roulette below it (floor 1: survival rho)
+            w = w * rho
+            low = w < floor
+            qmc_now = bounce < k_qmc
+            u = bounce_u[row, 3 * bounce : 3 * bounce + 3] if qmc_now else None
+            survive = (u[:, 0] if qmc_now else rng.random(tri.size)) * floor < w
+            survive |= ~low & (w > 0.0)
+            w = np.where(low, floor, w)
+            p, n, w, tag, floor, row = p[survive], n[survive], w[survive], tag[survive], floor[survive], row[survive]
+            if qmc_now:
+                dirs = cosine_hemisphere_from(u[survive, 1], u[survive, 2], n)
+            else:
+                dirs = cosine_hemisphere(rng, n)
             origins = p + caster.epsilon_m * n
             bounce += 1
         if origins.shape[0]:

@@ -22,11 +22,29 @@ def orthonormal_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def cosine_hemisphere(rng: np.random.Generator, normals: np.ndarray) -> np.ndarray:
     """Unit directions with density cos(theta)/pi about each unit normal (N, 3)."""
     n = normals.shape[0]
-    r = np.sqrt(rng.random(n))
-    phi = 2.0 * np.pi * rng.random(n)
-    z = np.sqrt(np.maximum(0.0, 1.0 - r * r))
-    t, b = orthonormal_basis(normals)
-    return (r * np.cos(phi))[:, None] * t + (r * np.sin(phi))[:, None] * b + z[:, None] * normals
+    return cosine_hemisphere_from(rng.random(n), rng.random(n), normals)
+
+
+def cosine_hemisphere_from(u1: np.ndarray, u2: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """`cosine_hemisphere` from given uniforms (Malley's method: a uniform disc point lifted).
+
+    The direction x t + y b + z n in the frame of `orthonormal_basis`, written out per
+    component: the tracer calls this once per bounce for every live photon, and the
+    (N, 3) temporaries of the plain form cost more than the arithmetic.
+    """
+    r = np.sqrt(u1)
+    phi = 2.0 * np.pi * u2
+    x, y = r * np.cos(phi), r * np.sin(phi)
+    z = np.sqrt(np.maximum(0.0, 1.0 - u1))
+    nx, ny, nz = normals[:, 0], normals[:, 1], normals[:, 2]
+    sign = np.where(nz >= 0.0, 1.0, -1.0)
+    a = -1.0 / (sign + nz)
+    b = nx * ny * a
+    out = np.empty((normals.shape[0], 3))
+    out[:, 0] = x * (1.0 + sign * nx * nx * a) + y * b + z * nx
+    out[:, 1] = x * (sign * b) + y * (sign + ny * ny * a) + z * ny
+    out[:, 2] = z * nz - sign * x * nx - y * ny
+    return out
 
 
 def spawn_generators(seed: int, count: int) -> list[np.random.Generator]:

@@ -67,6 +67,10 @@ class Isotropic:
     def sample_directions_stratified(self, rng, n):
         return self._from_uniforms(*shifted_lattice(rng, n))
 
+    def directions_from_uniforms(self, u):
+        """Directions and pdf (1/sr) from points u (n, 2) of the unit square (inversion)."""
+        return self._from_uniforms(u[:, 0], u[:, 1])
+
     def _from_uniforms(self, u1, u2):
         z = 1.0 - 2.0 * u1
         phi = 2.0 * np.pi * u2
@@ -109,6 +113,10 @@ class Lambertian:
 
     def sample_directions_stratified(self, rng, n):
         return self._from_uniforms(*shifted_lattice(rng, n))
+
+    def directions_from_uniforms(self, u):
+        """Directions and pdf (1/sr) from points u (n, 2) of the unit square (inversion)."""
+        return self._from_uniforms(u[:, 0], u[:, 1])
 
     def _from_uniforms(self, u1, u2):
         # cosine-weighted hemisphere about -Z (Malley's method)
@@ -162,6 +170,10 @@ class Cone:
 
     def sample_directions_stratified(self, rng, n):
         return self._from_uniforms(*shifted_lattice(rng, n))
+
+    def directions_from_uniforms(self, u):
+        """Directions and pdf (1/sr) from points u (n, 2) of the unit square (inversion)."""
+        return self._from_uniforms(u[:, 0], u[:, 1])
 
     def _from_uniforms(self, u1, u2):
         cz = self._cos_edge + (1.0 - self._cos_edge) * u1

@@ -79,5 +79,10 @@ class Distribution(Protocol):
     def pdf_per_sr(self, directions_local: np.ndarray) -> np.ndarray:
         """Density (1/sr) with which sample_directions draws these directions."""
 
+    # Optional (the photon tracer's quasi-random emission uses it where present):
+    # directions_from_uniforms(u (n, 2)) -> (directions (n, 3), pdf 1/sr), a deterministic map
+    # of the unit square, so stratified u give stratified directions; the pdf need not equal
+    # intensity / flux (the photon weights I / pdf correct it).
+
     def to_arrays(self) -> dict[str, np.ndarray]:
         """Plain arrays that `distribution_from_arrays` turns back into an equal distribution."""

@@ -214,6 +214,10 @@ class TabulatedDistribution:
         self._bound_cdf = np.cumsum(bound)
         self._accept_rate = self._flux / float(self._bound_cdf[-1])
         self._cos_t = cos_t
+        # inversion sampling (directions_from_uniforms): cells by their exact flux, then
+        # uniform in solid angle within the cell
+        self._flux_cdf = np.cumsum(self._cell_flux.ravel())
+        self._omega = omega.ravel()
         for a in (self._plane, self._polar, self._values, self._flat, plane, polar):
             a.setflags(write=False)
 
@@ -287,6 +291,34 @@ class TabulatedDistribution:
         if self._rotation is not None:
             out = out @ self._rotation.T
         return out, out_i / self._flux
+
+    def directions_from_uniforms(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Directions and pdf (1/sr) from points u (n, 2) of the unit square, by inversion.
+
+        u[:, 0] picks a cell in proportion to its exact flux and, rescaled within the cell's
+        share, the plane angle inside it; u[:, 1] the cosine of the polar angle. So the pdf
+        is piecewise constant, (cell flux / flux) / (cell solid angle), and I / pdf varies a
+        little within a cell: unlike `sample_directions` the weights are not all equal, but
+        stratified u give stratified directions (no rejection breaks the correspondence).
+        """
+        u = np.asarray(u, np.float64).reshape(-1, 2)
+        cdf = self._flux_cdf
+        x = u[:, 0] * cdf[-1]
+        cell = np.minimum(np.searchsorted(cdf, x, side="right"), cdf.size - 1)
+        # skip empty cells a rounding may land on (searchsorted side=right never picks one
+        # of zero width unless x is exactly at its edge)
+        share = self._cell_flux.ravel()
+        below = np.where(cell > 0, cdf[cell - 1], 0.0)
+        frac = np.clip((x - below) / np.where(share[cell] > 0.0, share[cell], 1.0), 0.0, 1.0)
+        i, j = np.divmod(cell, self._dt.size)
+        plane = np.radians(self._plane[i] + frac * self._dp[i])
+        cp = self._cos_t[j] - u[:, 1] * (self._cos_t[j] - self._cos_t[j + 1])
+        sp = np.sqrt(np.maximum(0.0, 1.0 - cp * cp))
+        out = np.stack([sp * np.cos(plane), sp * np.sin(plane), -cp], axis=1)
+        if self._rotation is not None:
+            out = out @ self._rotation.T
+        pdf = share[cell] / cdf[-1] / self._omega[cell]
+        return out, pdf
 
     # -- serialisation ---------------------------------------------------------------------------
 

@@ -95,10 +95,13 @@ def _area_average_check(res, exact: float) -> None:
 
 @pytest.mark.parametrize("rho", [0.5, 0.9, 0.95])
 def test_sphere_reflected_is_uniform_at_every_point(rho):
-    """Sphere: rho Phi / (A (1 - rho)) at every point. A finely tessellated sphere (5120 facets)
-    so that the polyhedron's own deviation from the sphere's uniform field is far below the
-    standard error; points uniform over the surface (edges and corners of facets included)."""
-    base, area = closed_sphere(rho=rho, subdivisions=4)
+    """Sphere: rho Phi / (A (1 - rho)) at every point; points uniform over the surface (edges
+    and corners of facets included). The source is at the centre: a polyhedron's reflected
+    field is uniform only where its radiosity is (its own facet is dark, its neighbours are
+    tilted), and with an off-centre source the 5120-facet sphere departs from the uniform
+    value by ~0.08 % point to point (measured: the same pattern for every seed), which the
+    quasi-random photons resolve. The area average is exact for any source (next tests)."""
+    base, area = closed_sphere(rho=rho, subdivisions=4, source_m=(0.0, 0.0, 0.0))
     scene = Scene(base.surfaces, _uniform_surface_points(base, 120, seed=1), base.luminaires)
     res = local_estimation(scene, _settings(3000, 10, seed=3))
     exact_reflected = rho * 1000.0 / (area.sum() * (1.0 - rho))
@@ -119,9 +122,10 @@ def test_box_area_average_equals_enclosure_formula(rho):
 
 
 def test_double_local_estimate_of_luminance_in_a_sphere():
-    """L(x, w) at the surface point seen from inside equals rho E / pi (E exact in a sphere)."""
+    """L(x, w) at the surface point seen from inside equals rho E / pi (E exact in a sphere
+    with a centred source: see the test above)."""
     rho = 0.6
-    scene, area = closed_sphere(rho=rho, subdivisions=4)
+    scene, area = closed_sphere(rho=rho, subdivisions=4, source_m=(0.0, 0.0, 0.0))
     rng = np.random.default_rng(2)
     origins = rng.uniform(-0.4, 0.4, (60, 3))
     directions = rng.normal(size=(60, 3))

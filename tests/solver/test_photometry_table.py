@@ -6,7 +6,10 @@ import numpy as np
 import pytest
 
 from solver.photometry import (
+    Cone,
     Distribution,
+    Isotropic,
+    Lambertian,
     PhotometryError,
     TabulatedDistribution,
     angles_to_directions,
@@ -313,3 +316,52 @@ def test_round_trip_through_arrays(which, request, tmp_path):
 def test_invalid_tables_are_refused(args, message):
     with pytest.raises(PhotometryError, match=message):
         TabulatedDistribution(*args)
+
+
+# -- inversion sampling (directions_from_uniforms: the photon tracer's quasi-random emission) -----
+
+
+def _moments_by_uniforms(t, n, seed):
+    """Monte Carlo E[f(d) I(d) / pdf(d)] for f = 1, d_x, d_y, d_z, d_z^2 with uniform u: each
+    must equal the integral of f I over the sphere. Returns (means, standard errors)."""
+    d, pdf = t.directions_from_uniforms(np.random.default_rng(seed).random((n, 2)))
+    assert np.all(pdf > 0.0)
+    w = t.intensity_cd(d) / pdf
+    f = np.stack([np.ones(n), d[:, 0], d[:, 1], d[:, 2], d[:, 2] ** 2], axis=1) * w[:, None]
+    return f.mean(axis=0), f.std(axis=0, ddof=1) / np.sqrt(n), d
+
+
+@pytest.mark.parametrize("which", ["asym_table", "b_table"])
+def test_inversion_sampling_is_unbiased_for_every_moment(which, request):
+    t = request.getfixturevalue(which)
+    integral = _c_integral if which == "asym_table" else _b_integral
+    exact = [integral(lambda d, k=k: t.intensity_cd(d) * (np.ones(len(d)) if k < 0 else d[:, k]), t) for k in (-1, 0, 1, 2)]
+    exact.append(integral(lambda d: t.intensity_cd(d) * d[:, 2] ** 2, t))
+    mean, se, d = _moments_by_uniforms(t, 400_000, 3)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, atol=1e-12)
+    assert np.all(np.abs(mean - np.array(exact)) < 4.5 * se + 1e-9 * t.flux_lm), (mean, exact, se)
+
+
+def test_inversion_sampling_picks_cells_by_flux_and_is_uniform_inside(asym_table):
+    t = asym_table
+    n = 200_000
+    # a stratified grid of u: each cell gets its flux share to within the grid resolution
+    k = int(np.sqrt(n))
+    g = (np.arange(k) + 0.5) / k
+    u = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    d, pdf = t.directions_from_uniforms(u)
+    counts = np.bincount(_cell_index(t, d), minlength=t._cell_flux.size)
+    expected = u.shape[0] * t._cell_flux.ravel() / t.flux_lm
+    assert np.all(np.abs(counts - expected) <= k + 1)  # one grid column of u per cell edge
+    # the pdf is the cell's share over its solid angle: integrates to one
+    cell = _cell_index(t, d)
+    omega = t._omega[cell]
+    np.testing.assert_allclose(pdf * omega, t._cell_flux.ravel()[cell] / t.flux_lm, rtol=1e-12)
+
+
+@pytest.mark.parametrize("dist", [Isotropic(3.0), Lambertian(2.0), Cone(5.0, 35.0)], ids=["iso", "lambert", "cone"])
+def test_analytic_inversion_is_exact(dist):
+    u = np.random.default_rng(1).random((50_000, 2))
+    d, pdf = dist.directions_from_uniforms(u)
+    np.testing.assert_allclose(pdf, dist.intensity_cd(d) / dist.flux_lm, rtol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, atol=1e-12)

@@ -221,7 +221,7 @@ def test_sobolev_reflected_illuminance():
     scene = scenes.sobolev_planes()
     r = np.linalg.norm(scene.points.positions_m[:, :2], axis=1)
     exact = sobolev.reflected_lux(r, 1, 0.9, 0.9, 0.5, 0.5)
-    res = photon_map(scene, PhotonMapSettings(photons=200_000, seed=11))
+    res = photon_map(scene, PhotonMapSettings(photons=150_000, seed=11))
     refl = res.illuminance_lux - sobolev.direct_lux(r, 0.5)
     z = (refl - exact) / res.standard_error_lux
     assert np.all(np.abs(z) < 4.0), z
@@ -290,7 +290,7 @@ def test_closed_enclosure_area_average(kind, rho):
     average (its own SE) and within 1 %."""
     scene, area = _enclosure(kind, rho)
     exact = 1000.0 / (area.sum() * (1.0 - rho))
-    s = PhotonMapSettings(photons=160_000, seed=2)
+    s = PhotonMapSettings(photons=120_000, seed=2)
     pts = scene.points
     tri = np.arange(len(area))
     res = photon_map(scene, s, averages={"area": area}, surface_points=(pts.positions_m, pts.normals, tri),
