@@ -55,8 +55,10 @@ def sobolev_table(photon_counts, seeds=(0, 1, 2)) -> None:
     for name, d, s, p, t in PAPER_TABLE1:
         print(f"{name:44s} {d:8.2f} {'':>7s} {s:8.4f} {p:10.4f} {'':>6s} {t:>7s}")
     for n in photon_counts:
+        # batches of a power of two: the quasi-random chains' Sobol' sets are balanced then
+        per_batch = 1 << int(round(np.log2(n / 10)))
+        n = per_batch * 10
         for seed in seeds:
-            per_batch = n // 10
             res = local_estimation(scene, LocalEstimationSettings(
                 photons_per_batch=per_batch, min_batches=10, max_batches=10, seed=seed))
             rel = res.reflected_lux / exact - 1.0
@@ -164,7 +166,7 @@ def main() -> None:
     print(f"Lucerna local estimations benchmark, {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()}, "
           f"{os.cpu_count()} cores, Python {platform.python_version()}\n")
     start = time.perf_counter()
-    sobolev_table((100_000, 200_000) if not args.quick else (100_000,), seeds=(0, 1, 2) if not args.quick else (0,))
+    sobolev_table((80_000, 160_000) if not args.quick else (160_000,), seeds=tuple(range(6)) if not args.quick else (0,))
     room_table((0.0, 0.3, 0.5, 0.7, 0.9) if args.quick else tuple(np.round(np.arange(0.0, 0.91, 0.1), 1)),
                20_000, 8)
     enclosure_table(3000)
