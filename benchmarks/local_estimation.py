@@ -168,7 +168,7 @@ def main() -> None:
     start = time.perf_counter()
     sobolev_table((80_000, 160_000) if not args.quick else (160_000,), seeds=tuple(range(6)) if not args.quick else (0,))
     room_table((0.0, 0.3, 0.5, 0.7, 0.9) if args.quick else tuple(np.round(np.arange(0.0, 0.91, 0.1), 1)),
-               20_000, 8)
+               16_384, 16)
     enclosure_table(3000)
     luminance_table()
     stopping_table()

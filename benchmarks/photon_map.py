@@ -12,7 +12,8 @@ Sections (each prints a table: variant, error, time):
   per-point RMS error at rho = 0.9 (target <= 2 % in <= 30 s), per variant.
 * enclosures: closed box and sphere, rho up to 0.95, area average against Phi / (A (1 - rho)).
 * convergence: error against photon count (1e5, 1e6, 1e7): the error must fall.
-* options: radius strategy, kernel, boundary correction, cache, gather refresh, k (room, Sobolev).
+* options: radius strategy, kernel, boundary correction, cache, gather refresh, k, quasi-random
+  chains and weight floor (room; Sobolev at 1e5 and 3e5 photons, mean of `--seeds` seeds).
 * surface: values at every face corner of the room from the map (the false-colour view), per face
   mean against the converged radiosity.
 
@@ -292,29 +293,44 @@ def bench_options(args):
         ("fixed gather rays (no refresh)", {"gather_refresh": False}),
         ("k = 48 at gather hits", {"photons_per_kernel": 48}),
         ("k = 192 at gather hits", {"photons_per_kernel": 192}),
+        ("quasi-random chains (K=0)", {"qmc_bounces": 0}),
+        ("quasi-random chains (K=4)", {"qmc_bounces": 4}),
+        ("quasi-random chains (K=8)", {"qmc_bounces": 8}),
+        ("quasi-random chains (K=8), weight floor 0.3", {"qmc_bounces": 8, "weight_floor": 0.3}),
     ]
+    if args.options:
+        keep = [o.strip() for o in args.options.split(",")]
+        options = [o for o in options if any(k in o[0] for k in keep)]
     rows = []
     scene = scenes.paper_room(0.9)
     for name, kw in options:
         res, t = best_of(1, lambda kw=kw: photon_map(scene, PhotonMapSettings(photons=photons, **kw)))
         sc = room_scores(res, 0.9)
         rows.append([name, f"{t:.1f} s", f"{100 * sc['rms']:.2f} %", f"{100 * sc['edge_rms']:.2f} %",
-                     f"{100 * sc['mean_dev']:+.3f} %", f"{100 * sc['se']:.2f} %",
+                     f"{100 * sc['mean_dev']:+.3f} %", f"{100 * sc['se']:.2f} % / {sc['z2']:.2f}",
                      f"{res.stats.get('records')}"])  # fmt: skip
     table(
         f"Options, the paper's room at rho = 0.9 ({photons:,} photons)",
-        ["option", "time", "RMS per point", "RMS edge rows", "floor mean dev.", "mean rel. SE", "records"],
+        ["option", "time", "RMS per point", "RMS edge rows", "floor mean dev.", "mean rel. SE / mean z^2",
+         "records"],
         rows,
-    )
+    )  # fmt: skip
     rows = []
     scene, _, exact, direct = sobolev_case()
-    for name, kw in options:
-        res, t = best_of(1, lambda kw=kw: photon_map(scene, PhotonMapSettings(photons=300_000, **kw)))
-        sc = sobolev_scores(res, exact, direct)
-        rows.append([name, f"{t:.2f} s", f"{100 * sc['delta']:.2f} %", f"{100 * sc['bias']:+.2f} %",
-                     f"{100 * sc['se']:.2f} %"])  # fmt: skip
-    table("Options, Sobolev's planes (300,000 photons)", ["option", "time", "mean rel. error", "mean signed",
-                                                           "mean rel. SE"], rows)  # fmt: skip
+    for n in (100_000, 300_000):
+        for name, kw in options:
+            scores, times = [], []
+            for seed in range(args.seeds):
+                res, t = best_of(1, lambda kw=kw, n=n, seed=seed: photon_map(
+                    scene, PhotonMapSettings(photons=n, seed=seed, **kw)))  # fmt: skip
+                scores.append(sobolev_scores(res, exact, direct))
+                times.append(t)
+            m = {k: np.mean([s[k] for s in scores]) for k in scores[0]}
+            rows.append([f"{n:,}", name, f"{np.mean(times):.2f} s", f"{100 * m['delta']:.2f} %",
+                         f"{100 * m['bias']:+.2f} %", f"{100 * m['se']:.2f} % / {m['z2']:.2f}"])  # fmt: skip
+    table(f"Options, Sobolev's planes (reflected; mean of {args.seeds} seeds)",
+          ["photons", "option", "time", "mean rel. error", "mean signed", "mean rel. SE / mean z^2"],
+          rows)  # fmt: skip
 
 
 # --- values on every surface -------------------------------------------------------------------
@@ -385,7 +401,9 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer photons and cases")
     ap.add_argument("--only", default=",".join(SECTIONS), help="comma-separated sections")
     ap.add_argument("--repeats", type=int, default=2, help="timing repeats (best reported)")
-    ap.add_argument("--seeds", type=int, default=3, help="seeds averaged in the Sobolev table")
+    ap.add_argument("--seeds", type=int, default=3, help="seeds averaged in the Sobolev tables")
+    ap.add_argument("--options", default="", help="options section: only the rows whose name contains one of "
+                    "these comma-separated strings")
     args = ap.parse_args(argv)
     for name in args.only.split(","):
         start = time.perf_counter()

@@ -127,6 +127,17 @@ class PhotonMapSettings:
     time_limit_s: float | None = None
     min_passes: int = 2
     split_factor: float = 10.0
+    #: photon weights: absorption weighting down to this fraction of the emitted weight, then
+    #: roulette (1.0: pure roulette with survival rho; see photon_tracer)
+    weight_floor: float = 1.0
+    #: bounces whose roulette and reflected direction come from the photons' scrambled Sobol'
+    #: rows, jointly with emission (0: pseudo-random chains, stratified emission; see photon_tracer).
+    #: Measured (benchmarks/photon_map.py --only options): no gain here, K = 8 leaves the batch
+    #: (photon) SE of the room at 1e6 photons at 0.27 % (K = 0: 0.28 %) and Sobolev's within ~10 %:
+    #: a kernel estimate's noise is the count of its ~100 nearest photons, which a global
+    #: stratification of the chains hardly evens out. The weight floor 0.3 lowers the SE 1.3x at
+    #: ~1.6x the time (more hits per photon): about break-even at equal time.
+    qmc_bounces: int = 0
     seed: int = 0
     threads: int = 2
 
@@ -157,6 +168,10 @@ class PhotonMapSettings:
             raise SceneError(f"boundary correction {self.boundary_correction!r}: linear, renormalise or none")
         if not self.cache_accuracy > 0.0 or self.gather_rays < 1 or self.boundary_directions < 1:
             raise SceneError("cache accuracy, gather rays and boundary directions must be positive")
+        if not 0.0 < self.weight_floor <= 1.0:
+            raise SceneError(f"the roulette weight floor {self.weight_floor} must lie in (0, 1]")
+        if not 0 <= int(self.qmc_bounces) <= 64 or int(self.qmc_bounces) != self.qmc_bounces:
+            raise SceneError(f"quasi-random bounces {self.qmc_bounces} must be an integer in 0..64")
         return self
 
 
@@ -230,7 +245,9 @@ class _Run:
         self.scene, self.s, self.control = scene, s, control
         self.surfaces = scene.surfaces
         self.caster = RayCaster(scene.surfaces.triangles_m)
-        self.tracer = PhotonTracer(scene.surfaces, self.caster, threads=s.threads)
+        self.tracer = PhotonTracer(
+            scene.surfaces, self.caster, threads=s.threads, weight_floor=s.weight_floor, qmc_bounces=int(s.qmc_bounces)
+        )
         self.tri_normals = scene.surfaces.normals()
         self.tri_anchor = scene.surfaces.triangles_m[:, 0].astype(np.float64)
         root = np.random.SeedSequence(int(s.seed))

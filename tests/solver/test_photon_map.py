@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -380,6 +381,28 @@ def test_settings_are_validated():
         PhotonMapSettings(batches=1).validated()
     with pytest.raises(SceneError):
         PhotonMapSettings(gather_side=7).validated()
+    for bad in ({"qmc_bounces": -1}, {"qmc_bounces": 65}, {"qmc_bounces": 2.5}, {"weight_floor": 0.0},
+                {"weight_floor": 1.5}):  # fmt: skip
+        with pytest.raises(SceneError):
+            PhotonMapSettings(**bad).validated()
+
+
+def test_quasi_random_chains_and_weight_floor_stay_unbiased():
+    """The tracer options reach the tracer (the results change, weighting makes more hits per
+    photon) and keep the estimate unbiased with an honest SE: closed box at rho = 0.95, the
+    area average within 4 SE of Phi / (A (1 - rho)) (its own SE)."""
+    rho = 0.95
+    scene, area = _enclosure("box", rho)
+    exact = 1000.0 / (area.sum() * (1.0 - rho))
+    base = PhotonMapSettings(photons=100_000, seed=6)
+    plain = photon_map(scene, base, averages={"area": area})
+    for kw in ({"qmc_bounces": 8}, {"qmc_bounces": 8, "weight_floor": 0.3}):
+        res = photon_map(scene, replace(base, **kw), averages={"area": area})
+        assert not np.array_equal(res.illuminance_lux, plain.illuminance_lux), kw
+        v, se = res.averages["area"]
+        assert abs(v - exact) <= 4.0 * se, (kw, v, exact, se)
+        if "weight_floor" in kw:
+            assert res.stats["hits_per_photon"] > 1.2 * plain.stats["hits_per_photon"]
 
 
 def test_surface_values_in_room_corners_and_off_surface():
