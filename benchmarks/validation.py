@@ -278,7 +278,10 @@ def section_room(quick):
         for method, n in (("local_estimation", ROOM_LE), ("photon_map", ROOM_PM)):
             out = ours(scene, method, n)
             if out is not None:
-                results[(rho, method)] = (out[0].illuminance_lux, out[1])
+                # the SE of the floor mean, from the method's own batches (the one surface here)
+                means = out[0].stats.get("surface_means_lux", {})
+                se_mean = next(iter(means.values()))["standard_error"] if means else float("nan")
+                results[(rho, method)] = (out[0].illuminance_lux, out[1], se_mean)
         print(f"  room rho {rho:.1f}: Lucerna done", flush=True)
 
     # Radiance on the 10 x 10 subgrid: photon map at every rho, more settings at 0.5 and 0.9
@@ -335,19 +338,20 @@ def section_room(quick):
         for key in ("local_estimation", "photon_map"):
             v = results.get((rho, key))
             if v is None:
-                row += ["skipped", "", ""]
+                row += ["skipped", "", "", ""]
                 continue
             e = v[0]
             rms = np.sqrt(np.mean((e - ref.centre_grid) ** 2))
-            row += [pct(e.mean() / ref.centre_grid.mean() - 1, 3), f"{rms:.2f} ({100 * rms / ref.centre_grid.mean():.2f}%)",
-                    f"{v[1]:.1f}"]  # fmt: skip
+            row += [pct(e.mean() / ref.centre_grid.mean() - 1, 3), f"{100 * v[2] / e.mean():.3f}",
+                    f"{rms:.2f} ({100 * rms / ref.centre_grid.mean():.2f}%)", f"{v[1]:.1f}"]  # fmt: skip
         rows.append(row)
     table(
         "2b. Room: deviation of the floor average from the converged radiosity, %, and Lucerna's per-point RMS "
         "(lx, and % of the mean) on the 40 x 40 grid against the converged cell-centre values",
-        ["rho", "JSON", "3-surf", "paper PM", "paper LE", "DIALux", "Lightsc.", "LE mean", "LE RMS", "LE s",
-         "PM mean", "PM RMS", "PM s"], rows,
-        "Lucerna's mean is compared with the mean of the centre values (it differs from the patch mean by <= 0.01 %).",
+        ["rho", "JSON", "3-surf", "paper PM", "paper LE", "DIALux", "Lightsc.", "LE mean", "LE SE %", "LE RMS",
+         "LE s", "PM mean", "PM SE %", "PM RMS", "PM s"], rows,
+        "Lucerna's mean is compared with the mean of the centre values (it differs from the patch mean by <= 0.01 %); "
+        "SE %: the method's own standard error of that mean (independent batches).",
     )  # fmt: skip
 
     # Table 2c: on the 10 x 10 subgrid, Radiance and Lucerna side by side

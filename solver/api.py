@@ -104,12 +104,20 @@ def calculate(scene: Scene, settings: CalculationSettings | None = None, control
             **{k: v for k, v in s.extra.items() if k != "batches"},
         )
         r = local_estimation(scene, le, control)
+        # each calculation surface's mean and the SE of that mean (from the independent batches:
+        # the points' errors are correlated, so it is not the per-point SE over sqrt(points))
+        means = {}
+        for k, name in enumerate(scene.points.surface_names):
+            on = scene.points.surface_id == k
+            if np.any(on):
+                w = on.astype(np.float64)
+                means[name] = {"mean": float(r.illuminance_lux[on].mean()), "standard_error": r.standard_error_of(w)}
         return CalculationResult(
             r.illuminance_lux, r.direct_lux, r.standard_error_lux, "local_estimation", r.photons, s.seed,
             time.perf_counter() - start, r.stop_reason,
             stats={"pairs": r.pairs, "shadow_rays": r.shadow_rays, "batches": r.batches,
-                   "pairs_per_second": r.pairs_per_second},
-        )
+                   "pairs_per_second": r.pairs_per_second, "surface_means_lux": means},
+        )  # fmt: skip
     try:
         from . import photon_map
     except ImportError as exc:

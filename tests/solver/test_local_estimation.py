@@ -161,3 +161,33 @@ def test_runs_are_deterministic_for_a_seed():
     c = local_estimation(scene, _settings(2000, 8, seed=5))
     np.testing.assert_array_equal(a.illuminance_lux, b.illuminance_lux)
     assert not np.array_equal(a.illuminance_lux, c.illuminance_lux)
+
+
+def test_api_reports_each_surface_mean_with_the_standard_error_of_that_mean():
+    """`calculate` gives per calculation surface its mean and the SE of the mean from the
+    independent batches; Sobolev's points on both planes: each plane's mean reflected part
+    lies within 4 SE of the exact mean, and that SE is the batch scatter of the mean (not
+    the per-point SE over sqrt(points): the points' errors are correlated)."""
+    from solver.api import CalculationSettings, calculate
+
+    base = sobolev_planes(radii_m=RADII)
+    pos = np.concatenate([base.points.positions_m, base.points.positions_m * [1, 1, -1]])
+    nrm = np.concatenate([base.points.normals, -base.points.normals])
+    sid = np.repeat(np.arange(2, dtype=np.int32), RADII.size)
+    scene = Scene(base.surfaces, CalculationPoints(pos, nrm, sid, ("plane 1", "plane 2")), base.luminaires)
+    # 20 batches: the SE of a mean from few batches has heavy (Student-t) tails
+    settings = CalculationSettings(photons=4000 * 20, seed=4, extra={"batches": 20})
+    res = calculate(scene, settings)
+    # the same run as the API's (8 batches traced together, then the rest), batch by batch
+    direct = local_estimation(scene, LocalEstimationSettings(photons_per_batch=4000, min_batches=8, max_batches=20, seed=4))
+    means = res.stats["surface_means_lux"]
+    for k, name in enumerate(("plane 1", "plane 2")):
+        on = sid == k
+        per_batch = direct.batch_reflected_lux[:, on].mean(axis=1)
+        se = per_batch.std(ddof=1) / np.sqrt(per_batch.size)
+        assert means[name]["mean"] == pytest.approx(res.illuminance_lux[on].mean(), rel=1e-12)
+        assert means[name]["standard_error"] == pytest.approx(se, rel=1e-9)
+        assert se <= res.standard_error_lux[on].mean() * (1 + 1e-12)  # never above the mean per-point SE
+        exact = sobolev.reflected_lux(RADII, k + 1, 0.9, 0.9, 0.5, 0.5, 1.0).mean()
+        refl = means[name]["mean"] - res.direct_lux[on].mean()
+        assert abs(refl - exact) < 4.0 * se, (name, refl / exact - 1.0, se / exact)
