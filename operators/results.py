@@ -244,6 +244,7 @@ def summary_from_run(exported, result) -> dict:
         seed=result.seed,
         seconds=result.seconds,
         stop_reason=result.stop_reason,
+        stats=getattr(result, "stats", {}),
     )
     return result_to_json(sub, sliced)
 

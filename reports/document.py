@@ -217,7 +217,17 @@ def standard_error_statistics(surface: dict) -> dict:
         "max_percent": float(100.0 * rel.max()) if rel.size else 0.0,
         # the standard error at the darkest point, for the uncertainty of U0
         "at_E_min_lux": float(se[ok][np.argmin(e[ok])]) if se_ok.size else 0.0,
+        # the SE of E_avg: the method's own (from its independent batches) when the run gave
+        # one, else its upper bound, the mean of the points' SEs (their errors are correlated)
+        **_e_avg_standard_error(surface, float(se_ok.mean()) if se_ok.size else 0.0),
     }
+
+
+def _e_avg_standard_error(surface: dict, bound: float) -> dict:
+    own = surface.get("E_avg_standard_error_lux")
+    if own is not None and math.isfinite(float(own)):
+        return {"of_E_avg_lux": float(own), "of_E_avg_is_bound": False}
+    return {"of_E_avg_lux": bound, "of_E_avg_is_bound": True}
 
 
 def isolux_levels(values, mode: str = "LINEAR", target_count: int = 6) -> list[float]:
@@ -274,9 +284,9 @@ def en12464_check(stats: dict, se: dict, requirement: dict, maintenance: dict) -
     stated = [x for x in (e_ok, u_ok) if x is not None]
     status = "NOT STATED" if not stated else ("PASS" if all(stated) else "FAIL")
     notes = []
-    # Uncertainty (Monte Carlo): the standard error of E_avg is at most the mean of the points'
-    # standard errors (the points' estimates are correlated, so no 1/sqrt(N)).
-    se_avg = se["mean_lux"]
+    # Uncertainty (Monte Carlo): the standard error of E_avg from the run's batches, or its
+    # upper bound, the mean of the points' standard errors (correlated: no 1/sqrt(N)).
+    se_avg = se.get("of_E_avg_lux", se["mean_lux"])
     if req_e is not None and se_avg > 0 and abs(avg - req_e) < SIGMA_MARGIN * se_avg:
         notes.append(
             f"E_avg is within {SIGMA_MARGIN:g} standard errors ({se_avg:.3g} lx) of E_m: "
@@ -445,6 +455,7 @@ def surface_table(doc: dict, name: str) -> list[tuple[str, str]]:
         ("Method", doc["method_name"]),
         ("Photons", photons),
         # the % is relative to each point's own illuminance (then averaged / maximised)
+        ("Std. error of E_avg", f"{se['of_E_avg_lux']:.3f} lx" + (" (upper bound)" if se["of_E_avg_is_bound"] else "")),
         ("Std. error, mean", f"{se['mean_lux']:.3f} lx, {se['mean_percent']:.2f} % of E"),
         ("Std. error, max", f"{se['max_lux']:.3f} lx, {se['max_percent']:.2f} % of E"),
         ("Run time", f"{doc['seconds']:.1f} s"),

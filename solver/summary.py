@@ -26,6 +26,8 @@ def surface_statistics(illuminance_lux: np.ndarray) -> dict:
 def result_to_json(points: CalculationPoints, result) -> dict:
     """The documented result JSON: per surface, positions, normals, values and statistics."""
     surfaces = {}
+    # the method's own SE of each surface's mean (from its batches), where it reports one
+    means = (getattr(result, "stats", None) or {}).get("surface_means_lux", {})
     for sid, name in enumerate(points.surface_names):
         sel = points.surface_id == sid
         e = result.illuminance_lux[sel]
@@ -36,6 +38,8 @@ def result_to_json(points: CalculationPoints, result) -> dict:
             "standard_error_lux": np.round(result.standard_error_lux[sel], 4).tolist(),
             **surface_statistics(e),
         }
+        if name in means and np.isfinite(means[name]["standard_error"]):
+            surfaces[name]["E_avg_standard_error_lux"] = round(float(means[name]["standard_error"]), 4)
     return {
         "method": result.method,
         "photons": int(result.photons),

@@ -63,6 +63,10 @@ def test_statistics_and_standard_error(dm, docs):
     assert se["mean_percent"] == pytest.approx(100 * (0.02 + 0.02 + 0.01) / 3)
     assert se["max_percent"] == pytest.approx(2.0)
     assert se["at_E_min_lux"] == 1.0
+    # without the run's own SE of the mean, its upper bound (the mean of the points' SEs)
+    assert se["of_E_avg_lux"] == pytest.approx(2.5) and se["of_E_avg_is_bound"]
+    own = dm.standard_error_statistics({**s, "E_avg_standard_error_lux": 0.7})
+    assert own["of_E_avg_lux"] == 0.7 and not own["of_E_avg_is_bound"]
 
 
 @pytest.mark.parametrize(
@@ -98,6 +102,10 @@ def test_en12464_check(dm):
     assert any("not certain" in n for n in _check(dm, 505.0, 400.0, 500.0, None, se_mean=4.0)["notes"])
     assert not _check(dm, 520.0, 400.0, 500.0, None, se_mean=4.0)["notes"]
     assert any("new-installation" in n for n in _check(dm, 520.0, 400.0, 500.0, None, mf=1.0)["notes"])
+    # the run's own SE of E_avg decides when there is one: 505 lx +- 1 lx is a certain pass
+    stats = {"E_avg_lux": 505.0, "E_min_lux": 400.0, "E_max_lux": 1010.0, "U0": 400.0 / 505.0}
+    se = {"mean_lux": 4.0, "at_E_min_lux": 0.0, "of_E_avg_lux": 1.0}
+    assert not dm.en12464_check(stats, se, {"E_m_lux": 500.0, "U0": None}, {"max": 0.8})["notes"]
 
 
 def test_check_lines_never_contradict_the_verdict(dm, docs):

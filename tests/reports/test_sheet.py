@@ -208,6 +208,7 @@ def test_table_prints_the_documents_numbers(office, dm):
     np.testing.assert_allclose(dm.parse_numbers(table["Spacing"]), d["grid"]["spacing_m"], atol=5e-4)
     assert dm.parse_numbers(table["Photons"]) == [doc["photons"]]
     se = d["standard_error"]
+    assert dm.parse_numbers(table["Std. error of E_avg"]) == pytest.approx([se["of_E_avg_lux"]], abs=5e-4)
     assert dm.parse_numbers(table["Std. error, mean"]) == pytest.approx([se["mean_lux"], se["mean_percent"]], abs=5e-3)
     assert dm.parse_numbers(table["Std. error, max"]) == pytest.approx([se["max_lux"], se["max_percent"]], abs=5e-3)
     assert dm.parse_numbers(table["Run time"]) == [pytest.approx(doc["seconds"], abs=0.05)]

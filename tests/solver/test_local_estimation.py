@@ -191,3 +191,9 @@ def test_api_reports_each_surface_mean_with_the_standard_error_of_that_mean():
         exact = sobolev.reflected_lux(RADII, k + 1, 0.9, 0.9, 0.5, 0.5, 1.0).mean()
         refl = means[name]["mean"] - res.direct_lux[on].mean()
         assert abs(refl - exact) < 4.0 * se, (name, refl / exact - 1.0, se / exact)
+    # and the result JSON (reports, batch runs) carries it per surface
+    from solver.summary import result_to_json
+
+    doc = result_to_json(scene.points, res)
+    for name in ("plane 1", "plane 2"):
+        assert doc["surfaces"][name]["E_avg_standard_error_lux"] == pytest.approx(means[name]["standard_error"], abs=1e-4)
