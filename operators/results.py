@@ -182,6 +182,14 @@ def write_results(context, exported, result, extra_warnings=(), scene=None) -> l
 
     clear_results(scene)
     stamp = time.strftime("%Y-%m-%d %H:%M:%S")
+    # the run's own SE of each calculation surface's mean (surface k is target k, as exported)
+    means = (getattr(result, "stats", None) or {}).get("surface_means_lux", {})
+    names = exported.scene.points.surface_names
+    mean_se = {
+        t.object_name: float(means[names[i]]["standard_error"])
+        for i, t in enumerate(exported.targets)
+        if i < len(names) and names[i] in means and np.isfinite(means[names[i]]["standard_error"])
+    }
     for target, mesh in ready:
         lux = np.zeros(target.domain_size)
         se = np.zeros(target.domain_size)
@@ -206,6 +214,8 @@ def write_results(context, exported, result, extra_warnings=(), scene=None) -> l
         }
         if target.kind == "CALCULATION_SURFACE":
             info.update(surface_statistics(lux_all[target.start : target.stop]))
+            if target.object_name in mean_se:
+                info["E_avg_standard_error_lux"] = mean_se[target.object_name]
         mesh[RESULTS_KEY] = info
 
     s = scene.lucerna
@@ -280,6 +290,8 @@ def summary_from_attributes(context) -> dict:
             "standard_error_lux": np.round(se, 4).tolist(),
             **surface_statistics(lux),
         }
+        if "E_avg_standard_error_lux" in info:
+            surfaces[ob.name]["E_avg_standard_error_lux"] = round(float(info["E_avg_standard_error_lux"]), 4)
         meta = meta or info
     return {
         "method": meta.get("method", ""),

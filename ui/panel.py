@@ -141,7 +141,11 @@ class VIEW3D_PT_lucerna_results(bpy.types.Panel):
             req_e, req_u0 = round(ob.lucerna.required_lux, 6), round(ob.lucerna.required_u0, 6)
             icon_e = "NONE" if req_e <= 0 else ("CHECKMARK" if e_avg >= req_e else "ERROR")
             icon_u = "NONE" if req_u0 <= 0 else ("CHECKMARK" if u0 >= req_u0 else "ERROR")
-            grid.label(text=f"E_avg {_fmt(e_avg)} lx", icon=icon_e)
+            # with the run's standard error of the mean (Monte Carlo methods), so a designer sees
+            # whether E_avg against E_m is decided
+            se = info.get("E_avg_standard_error_lux")
+            plus = f" \u00b1 {se:.2g}" if se is not None and se > 0 else ""
+            grid.label(text=f"E_avg {_fmt(e_avg)}{plus} lx", icon=icon_e)
             grid.label(text=f"U0 {u0:.2f}", icon=icon_u)
             grid.label(text=f"E_min {_fmt(info['E_min_lux'])} lx")
             grid.label(text=f"E_max {_fmt(info['E_max_lux'])} lx")

@@ -447,3 +447,42 @@ def test_modal_handler_escape_cancels_and_changes_nothing(build):
     assert result == {"CANCELLED"}
     assert snapshot(build) == before
     assert "cancelled" in fake.reports[-1][1]
+
+
+def test_local_estimation_stores_the_standard_error_of_e_avg(build):
+    """A Monte Carlo run stores, per calculation surface, the run's own SE of E_avg (from its
+    batches) beside E_avg: the same number the solver gives on the exported arrays, below the
+    mean of the points' SEs (their errors are correlated, so it is not that over sqrt(N)),
+    and it reaches the report summary rebuilt from the stored attributes."""
+    grid = analytic_room(build)
+    scene = bpy.context.scene
+    scene.lucerna.method = "LOCAL_ESTIMATION"
+    scene.lucerna.photons = 8000
+    scene.lucerna.seed = 5
+    assert bpy.ops.lucerna.calculate() == {"FINISHED"}
+    info = grid.data["lucerna_results"].to_dict()
+    exported = build.module("operators.export").export_scene(bpy.context)
+    api = build.module("solver.api")
+    ref = api.calculate(exported.scene, api.CalculationSettings(method="local_estimation", photons=8000, seed=5))
+    (name, mean), = ref.stats["surface_means_lux"].items()
+    assert name == "Calculation Grid"
+    assert info["E_avg_standard_error_lux"] == pytest.approx(mean["standard_error"], rel=1e-9)
+    assert 0.0 < info["E_avg_standard_error_lux"] <= build.values(grid, "illuminance_standard_error_lux").mean()
+    # the Results panel shows it beside E_avg (drawn into a recording layout: no window headless)
+    labels = []
+
+    class Layout:
+        def label(self, text="", **_kw):
+            labels.append(text)
+
+        def box(self, **_kw):
+            return self
+
+        grid_flow = row = column = box
+
+    bpy.types.VIEW3D_PT_lucerna_results.draw(type("Stub", (), {"layout": Layout()})(), bpy.context)
+    se_text = f"\u00b1 {info['E_avg_standard_error_lux']:.2g} lx"
+    assert any(label.startswith("E_avg") and label.endswith(se_text) for label in labels), labels
+    summary = build.module("operators.results").summary_from_attributes(bpy.context)
+    assert summary["surfaces"]["Calculation Grid"]["E_avg_standard_error_lux"] == pytest.approx(
+        mean["standard_error"], abs=1e-4)

@@ -145,6 +145,7 @@ def test_every_panel_draws(empty_scene, build):
     results = draw_panel("VIEW3D_PT_lucerna_results", ctx())
     text = " ".join(results.record["labels"])
     assert "E_avg" in text and "U0" in text and "required: E_m 500 lx" in text
+    assert "\u00b1" not in text  # direct light is exact: no standard error to show
     display = draw_panel("VIEW3D_PT_lucerna_display", ctx())
     assert any(label.startswith("Scale ") for label in display.record["labels"])
     draw_panel("VIEW3D_PT_lucerna_tools", ctx())
