@@ -197,3 +197,50 @@ def test_api_reports_each_surface_mean_with_the_standard_error_of_that_mean():
     doc = result_to_json(scene.points, res)
     for name in ("plane 1", "plane 2"):
         assert doc["surfaces"][name]["E_avg_standard_error_lux"] == pytest.approx(means[name]["standard_error"], abs=1e-4)
+
+
+@pytest.fixture(scope="module")
+def room_reference():
+    """Per point: exact direct light + reflected part of the converged 0.25 m flux-conserving radiosity."""
+    import json
+    import os
+    from pathlib import Path
+
+    from reference_solutions.radiosity import BoxRadiosity, PointLuminaires
+    from solver.scenes import paper_room
+
+    shared = Path(os.environ.get("LUCERNA_SHARED", "/work/shared"))  # as tests/reference/conftest.py
+    data = json.loads((shared / "reference" / "paper_room.json").read_text())
+    lum = data["luminaire"]
+    lums = PointLuminaires(lum["positions"], lum["gamma_deg"], lum["cd"])
+    box = BoxRadiosity(data["room"], 0.25, method="exact")
+    ed = box.direct(lums, ("gauss", 4))
+    pts = paper_room(0.0).points
+    point_direct = lums.illuminance(pts.positions_m, np.array([0.0, 0.0, 1.0]))
+
+    def ref(rho):
+        sol = box.solve(ed, rho)
+        return point_direct + (sol["floor"] - sol["direct"]["floor"]).ravel(), sol["face_means"]["floor"]
+
+    return ref
+
+
+@pytest.mark.parametrize("rho", [0.9, 0.3])
+def test_paper_room_floor(room_reference, rho):
+    """The paper's room (100 IES downlights: tables sampled by inversion in the quasi-random
+    chains), 40 x 40 floor grid, against the converged radiosity: the floor mean within 4 of
+    its own SEs and 0.3 %; per-point z^2 averages near 1 (20 batches: Student-t tails, so the
+    largest of 1600 |z| is only bounded loosely); RMS <= 1 % at rho = 0.9."""
+    from solver.scenes import paper_room
+
+    point_ref, mean_ref = room_reference(rho)
+    res = local_estimation(paper_room(rho), _settings(8192, 20, seed=6))
+    e = res.illuminance_lux
+    mean_se = res.standard_error_of(np.ones(e.size))
+    # the grid mean of the reference differs from the patch mean by the midpoint rule (0.01 %)
+    assert abs(e.mean() - point_ref.mean()) <= 4.0 * mean_se, ((e.mean() / point_ref.mean() - 1), mean_se)
+    assert abs(e.mean() / mean_ref - 1.0) <= 0.003
+    z = (e - point_ref) / res.standard_error_lux
+    assert 0.6 < np.mean(z**2) < 1.6, np.mean(z**2)
+    assert np.abs(z).max() < 6.5
+    assert np.sqrt(np.mean((e / point_ref - 1.0) ** 2)) <= 0.01
