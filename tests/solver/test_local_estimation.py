@@ -199,32 +199,6 @@ def test_api_reports_each_surface_mean_with_the_standard_error_of_that_mean():
         assert doc["surfaces"][name]["E_avg_standard_error_lux"] == pytest.approx(means[name]["standard_error"], abs=1e-4)
 
 
-@pytest.fixture(scope="module")
-def room_reference():
-    """Per point: exact direct light + reflected part of the converged 0.25 m flux-conserving radiosity."""
-    import json
-    import os
-    from pathlib import Path
-
-    from reference_solutions.radiosity import BoxRadiosity, PointLuminaires
-    from solver.scenes import paper_room
-
-    shared = Path(os.environ.get("LUCERNA_SHARED", "/work/shared"))  # as tests/reference/conftest.py
-    data = json.loads((shared / "reference" / "paper_room.json").read_text())
-    lum = data["luminaire"]
-    lums = PointLuminaires(lum["positions"], lum["gamma_deg"], lum["cd"])
-    box = BoxRadiosity(data["room"], 0.25, method="exact")
-    ed = box.direct(lums, ("gauss", 4))
-    pts = paper_room(0.0).points
-    point_direct = lums.illuminance(pts.positions_m, np.array([0.0, 0.0, 1.0]))
-
-    def ref(rho):
-        sol = box.solve(ed, rho)
-        return point_direct + (sol["floor"] - sol["direct"]["floor"]).ravel(), sol["face_means"]["floor"]
-
-    return ref
-
-
 @pytest.mark.parametrize("rho", [0.9, 0.3])
 def test_paper_room_floor(room_reference, rho):
     """The paper's room (100 IES downlights: tables sampled by inversion in the quasi-random

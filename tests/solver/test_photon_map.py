@@ -8,16 +8,12 @@ Longer studies (1e7 photons, every rho, timings): benchmarks/photon_map.py.
 
 from __future__ import annotations
 
-import json
-import os
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from reference_solutions import sobolev
-from reference_solutions.radiosity import BoxRadiosity, PointLuminaires
 from solver import scenes
 from solver.api import CalculationSettings, calculate
 from solver.control import Cancelled, RunControl
@@ -43,8 +39,6 @@ from solver.photon_map import (
 )
 from solver.raytrace import RayCaster
 from solver.scene import CalculationPoints, Luminaire, Scene, SceneError, Surfaces
-
-SHARED = Path(os.environ.get("LUCERNA_SHARED", "/work/shared"))
 
 
 # --- kernels ------------------------------------------------------------------------------------
@@ -229,24 +223,6 @@ def test_sobolev_reflected_illuminance():
     assert 0.1 < np.mean(z**2) < 3.0
     assert np.mean(np.abs(refl / exact - 1.0)) <= 0.01
     assert np.allclose(res.direct_lux, sobolev.direct_lux(r, 0.5), rtol=1e-9)
-
-
-@pytest.fixture(scope="module")
-def room_reference():
-    """Per point: exact direct light + reflected part of the converged 0.25 m flux-conserving radiosity."""
-    data = json.loads((SHARED / "reference" / "paper_room.json").read_text())
-    lum = data["luminaire"]
-    lums = PointLuminaires(lum["positions"], lum["gamma_deg"], lum["cd"])
-    box = BoxRadiosity(data["room"], 0.25, method="exact")
-    ed = box.direct(lums, ("gauss", 4))
-    pts = scenes.paper_room(0.0).points
-    point_direct = lums.illuminance(pts.positions_m, np.array([0.0, 0.0, 1.0]))
-
-    def ref(rho):
-        sol = box.solve(ed, rho)
-        return point_direct + (sol["floor"] - sol["direct"]["floor"]).ravel(), sol["face_means"]["floor"]
-
-    return ref
 
 
 @pytest.mark.parametrize("rho", [0.9, 0.3])
