@@ -61,6 +61,8 @@ def test_runs_in_a_worker_thread_with_increasing_progress(mods):
     fractions = []
     while not job.wait(0.005):
         st = job.poll()
+        if st.state is mods.job.JobState.DONE:
+            break  # it finished between wait() and poll() (a loaded machine): not an error
         assert st.state is mods.job.JobState.RUNNING
         fractions.append(st.fraction)
     assert seen_threads and seen_threads[0] is not threading.main_thread()
