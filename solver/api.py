@@ -92,6 +92,8 @@ def calculate(scene: Scene, settings: CalculationSettings | None = None, control
         from .local_estimation import LocalEstimationSettings, local_estimation
 
         batches = int(s.extra.get("batches", 16))
+        if batches < 2:
+            raise SceneError(f"local estimation needs at least 2 batches (its standard error), got {batches}")
         per_batch = max(1, s.photons // batches)
         le = LocalEstimationSettings(
             photons_per_batch=per_batch,

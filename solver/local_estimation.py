@@ -278,12 +278,16 @@ class _ReflectedEstimator:
         d = y[pilot][None, :, :] - x[:, None, :]
         r2 = np.maximum(np.einsum("ijk,ijk->ij", d, d), 1e-300)
         c = np.maximum(np.einsum("ijk,ik->ij", d, nx), 0.0) * np.maximum(-np.einsum("ijk,jk->ij", d, ny[pilot]), 0.0)
-        c *= a[pilot][None, :] / (r2 * r2)
+        c *= a[pilot][None, :]
+        c /= r2  # twice, not by r2^2: that underflows for a collision on a point (0 / 0)
+        c /= r2
         count = np.count_nonzero(c, axis=1)
         t = self.s.roulette * c.sum(axis=1) / np.maximum(count, 1)
         if not np.any(count > 0):
             return y, ny, a
         big_t = float(t[count > 0].min())
+        if not (np.isfinite(big_t) and big_t > 0.0):  # no usable threshold: keep every collision
+            return y, ny, a
         lo_box, hi_box = x.min(axis=0), x.max(axis=0)
         gap = np.maximum(lo_box - y, 0.0) + np.maximum(y - hi_box, 0.0)
         bound = a / np.maximum(np.einsum("ij,ij->i", gap, gap), 1e-300)

@@ -216,7 +216,8 @@ class PhotonTracer:
         # pieces of at most `chunk` photons: (batch, photons per luminaire in this piece)
         n_pieces = max(1, -(-int(counts.sum()) // chunk))
         split = np.array([np.diff(np.linspace(0, c, n_pieces + 1).round().astype(np.int64)) for c in counts]).T
-        pieces = [(b, split[k]) for b in range(batches) for k in range(n_pieces)]
+        # a piece may get no photon at all (fewer photons per luminaire than pieces): skip it
+        pieces = [(b, split[k]) for b in range(batches) for k in range(n_pieces) if split[k].sum() > 0]
         # one stream per piece for emission and an independent one for its transport: reusing
         # a stream would correlate the emitted directions with the roulette (a bias)
         root = np.random.SeedSequence(int(seed))

@@ -297,8 +297,9 @@ class TabulatedDistribution:
 
         u[:, 0] picks a cell in proportion to its exact flux and, rescaled within the cell's
         share, the plane angle inside it; u[:, 1] the cosine of the polar angle. So the pdf
-        is piecewise constant, (cell flux / flux) / (cell solid angle), and I / pdf varies a
-        little within a cell: unlike `sample_directions` the weights are not all equal, but
+        is piecewise constant, (cell flux / flux) / (cell solid angle), and I / pdf varies
+        within a cell (up to a few times on steep tables): unlike `sample_directions` the
+        weights are not all equal, but
         stratified u give stratified directions (no rejection breaks the correspondence).
         """
         u = np.asarray(u, np.float64).reshape(-1, 2)
