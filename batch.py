@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Lucerna headless: calculate a .blend (or the bundled demo scene) and write the results.
 
-    python batch.py [SCENE.blend] [--method M] [--photons N] [--seed S] [--target-error X]
+    python batch.py [SCENE.blend] [--method M] [--photons N] [--seed S] [--target-error X] [--target-on T]
                     [--rho R] [--json OUT.json] [--report DIR] [--report-size WxH]
                     [--report-samples N] [--no-scene-image] [--save OUT.blend]
     blender -b SCENE.blend --python batch.py -- [the same options]
@@ -20,6 +20,7 @@ Options override the scene's settings (``scene.lucerna``) for this run:
   --photons N     photons in total (>= 1000; Monte Carlo methods)
   --seed S        random seed (>= 0)
   --target-error  relative standard error to stop at (0 < X <= 0.5; 0: off)
+  --target-on     POINTS (every point, default) or SURFACE_MEANS (each surface's E_avg)
   --json OUT      the result JSON: {"method", "photons", "seed", "seconds", "surfaces":
                   {object name: {"positions_m", "normals", "illuminance_lux",
                   "standard_error_lux", "E_avg_lux", "E_min_lux", "E_max_lux", "U0"}}}
@@ -83,6 +84,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--photons", type=int)
     p.add_argument("--seed", type=int)
     p.add_argument("--target-error", type=float)
+    p.add_argument("--target-on", type=str.upper, choices=("POINTS", "SURFACE_MEANS"))
     p.add_argument("--rho", type=float, help="reflectance of the demo room's surfaces (default 0.5)")
     p.add_argument("--json", type=Path, dest="json_path")
     p.add_argument("--report", type=Path)
@@ -271,6 +273,8 @@ def run(args, bpy) -> int:
         s.seed = args.seed
     if args.target_error is not None:
         s.target_error = args.target_error
+    if args.target_on is not None:
+        s.target_applies_to = args.target_on
 
     calculate = addon.operators.calculate
     calculate.progress_callback = _progress_printer()

@@ -40,6 +40,15 @@ TARGET_ITEMS = (
     ),
 )
 
+TARGET_MODE_ITEMS = (
+    ("POINTS", "Every Point", "The target error must hold at every calculation point"),
+    (
+        "SURFACE_MEANS",
+        "E_avg",
+        "The target error applies to each calculation surface's E_avg (its standard error of the mean)",
+    ),
+)
+
 SCALE_MODE_ITEMS = (
     ("LINEAR", "Linear", "Colours proportional to illuminance"),
     ("LOG", "Logarithmic", "Colours proportional to log10 of illuminance (wide ranges)"),
@@ -104,14 +113,20 @@ class LucernaSceneSettings(bpy.types.PropertyGroup):
     target_error: FloatProperty(
         name="Target Error",
         description=(
-            "Stop early once every point's relative standard error is below this (0.02 = 2 %); "
-            "0: use all photons"
+            "Stop early once the relative standard error is below this (0.02 = 2 %) at every point "
+            "or for each surface's E_avg (Target On); 0: use all photons"
         ),
         default=0.0,
         min=0.0,
         max=0.5,
         precision=3,
         step=0.1,
+    )
+    target_applies_to: EnumProperty(
+        name="Target On",
+        description="What the target error applies to",
+        items=TARGET_MODE_ITEMS,
+        default="POINTS",
     )
     targets: EnumProperty(
         name="Targets",

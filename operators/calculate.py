@@ -50,6 +50,7 @@ def solver_settings(settings) -> CalculationSettings:
         photons=int(settings.photons),
         seed=int(settings.seed),
         target_relative_error=target if target > 0.0 else None,
+        target_applies_to="surface means" if settings.target_applies_to == "SURFACE_MEANS" else "points",
     )
     try:
         return s.validated()

@@ -51,6 +51,7 @@ class LUCERNA_OT_export_scene(bpy.types.Operator, ExportHelper):
                     "photons": settings.photons,
                     "seed": settings.seed,
                     "target_relative_error": settings.target_relative_error,
+                    "target_applies_to": settings.target_applies_to,
                 },
             )
         except OSError as exc:

@@ -33,6 +33,9 @@ class CalculationSettings:
     seed: int = 0
     #: stop once every point's relative standard error is below this (e.g. 0.01); None: use all photons
     target_relative_error: float | None = None
+    #: what the target applies to: "points" (every point) or "surface means" (each calculation
+    #: surface's E_avg, by the standard error of that mean)
+    target_applies_to: str = "points"
     #: stop after this wall time, seconds; None: no limit
     time_limit_s: float | None = None
     #: split a luminaire where a point is closer than this many luminaire sizes (paper: 5)
@@ -48,6 +51,8 @@ class CalculationSettings:
             raise SceneError(f"photon count {photons} is outside 1,000 .. {MAX_PHOTONS:,}")
         if self.target_relative_error is not None and not (0.0 < self.target_relative_error < 1.0):
             raise SceneError(f"target relative error {self.target_relative_error} must lie in (0, 1)")
+        if self.target_applies_to not in ("points", "surface means"):
+            raise SceneError(f"target error applies to {self.target_applies_to!r}: choose points or surface means")
         if self.split_factor < 0:
             raise SceneError("split factor must be >= 0")
         return self
@@ -100,6 +105,7 @@ def calculate(scene: Scene, settings: CalculationSettings | None = None, control
             min_batches=min(8, batches),
             max_batches=batches,
             target_relative_error=s.target_relative_error,
+            target_applies_to=s.target_applies_to,
             time_limit_s=s.time_limit_s,
             split_factor=s.split_factor,
             seed=s.seed,

@@ -46,6 +46,8 @@ from .raytrace import RayCaster
 from .scene import CalculationPoints, Scene, SceneError
 
 _PAIRS_PER_BLOCK = 1 << 20
+#: what a target error may apply to (LocalEstimationSettings.target_applies_to)
+TARGET_MODES = ("points", "surface means")
 _PAIRS_IN_CACHE = 1 << 15
 #: collisions of the pilot that sets the far-collision roulette threshold (see _cull_far)
 _PILOT = 512
@@ -60,6 +62,10 @@ class LocalEstimationSettings:
     max_batches: int = 16
     #: stop once every point's relative standard error is below this (None: run max_batches)
     target_relative_error: float | None = None
+    #: what the target applies to: "points" (every point) or "surface means" (the standard
+    #: error of each calculation surface's mean, E_avg: a designer's "1 %" on a grid whose
+    #: wall-adjacent points would keep the run going to its photon limit)
+    target_applies_to: str = "points"
     #: stop after this wall time, seconds (None: no limit)
     time_limit_s: float | None = None
     #: collisions used per point and batch (None: all of them, up to pairs_per_batch / points)
@@ -382,6 +388,8 @@ def local_estimation(
     control = control_or_default(control)
     if s.photons_per_batch <= 0 or s.max_batches <= 0:
         raise SceneError("photons per batch and batch count must be positive")
+    if s.target_applies_to not in TARGET_MODES:
+        raise SceneError(f"target error applies to {s.target_applies_to!r}: choose {' or '.join(TARGET_MODES)}")
     if s.photons_per_batch * s.max_batches > 2_000_000_000:
         raise SceneError(f"{s.photons_per_batch * s.max_batches:.3g} photons is beyond any sensible run")
     start = time.perf_counter()
@@ -440,8 +448,17 @@ def local_estimation(
             se = np.std(batches, axis=0, ddof=1) / np.sqrt(len(batches))
             if s.target_relative_error is not None:
                 total = direct + est
-                floor = 1e-3 * max(float(np.mean(total)), 1e-30)
-                if np.all(se <= s.target_relative_error * np.maximum(total, floor)):
+                if s.target_applies_to == "surface means":
+                    stack = np.asarray(batches)
+                    reached = all(
+                        np.std(stack[:, g].mean(axis=1), ddof=1) / np.sqrt(len(batches))
+                        <= s.target_relative_error * max(float(total[g].mean()), 1e-30)
+                        for g, _ in estimators
+                    )
+                else:
+                    floor = 1e-3 * max(float(np.mean(total)), 1e-30)
+                    reached = bool(np.all(se <= s.target_relative_error * np.maximum(total, floor)))
+                if reached:
                     reason = "target error reached"
                     break
             if s.time_limit_s is not None and time.perf_counter() - start > s.time_limit_s:

@@ -123,6 +123,9 @@ class PhotonMapSettings:
     cache_pilot_side: int = 6
     #: stop once every point's relative standard error is below this (None: use all photons)
     target_relative_error: float | None = None
+    #: what the target applies to: "points" or "surface means" (each `averages` entry's standard
+    #: error, by default each calculation surface's E_avg)
+    target_applies_to: str = "points"
     #: stop after this wall time, seconds (checked after each pass)
     time_limit_s: float | None = None
     min_passes: int = 2
@@ -164,6 +167,8 @@ class PhotonMapSettings:
             raise SceneError("the largest kernel radius must be positive")
         if (self.photons_per_pass is not None and self.photons_per_pass < 1000) or self.hits_per_pass < 1000:
             raise SceneError("a pass needs at least 1,000 photons (and hits)")
+        if self.target_applies_to not in ("points", "surface means"):
+            raise SceneError(f"target error applies to {self.target_applies_to!r}: choose points or surface means")
         if self.boundary_correction not in ("linear", "renormalise", "none"):
             raise SceneError(f"boundary correction {self.boundary_correction!r}: linear, renormalise or none")
         if not self.cache_accuracy > 0.0 or self.gather_rays < 1 or self.boundary_directions < 1:
@@ -567,13 +572,20 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
         if passes < min(s.min_passes, max_passes):
             continue
         if s.target_relative_error is not None:
-            if gather:
-                est, se = _finish_gather(acc, passes, g, s)[0::3]
+            if s.target_applies_to == "surface means":
+                means = _averages(acc, passes, g, s, avg_w) if gather else {
+                    k: (acc["savg"][k] / passes, float(np.sqrt(acc["savg_var"][k])) / passes) for k in savg_w
+                }  # fmt: skip
+                reached = bool(means) and all(e <= s.target_relative_error * max(v, 1e-30) for v, e in means.values())
             else:
-                est = acc["surf"] / passes + (surf_direct if surf_direct is not None else 0.0)
-                se = np.sqrt(acc["surf_var"]) / passes
-            floor = 1e-3 * max(float(np.mean(est)) if est.size else 0.0, 1e-30)
-            if np.all(se <= s.target_relative_error * np.maximum(est, floor)):
+                if gather:
+                    est, se = _finish_gather(acc, passes, g, s)[0::3]
+                else:
+                    est = acc["surf"] / passes + (surf_direct if surf_direct is not None else 0.0)
+                    se = np.sqrt(acc["surf_var"]) / passes
+                floor = 1e-3 * max(float(np.mean(est)) if est.size else 0.0, 1e-30)
+                reached = bool(np.all(se <= s.target_relative_error * np.maximum(est, floor)))
+            if reached:
                 reason = "target error reached"
                 break
         if s.time_limit_s is not None and time.perf_counter() - start > s.time_limit_s:
@@ -587,16 +599,11 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
         if site is not None and site.r1 is not None and site.r1.size:
             stats[f"median_r1_{name}_m"] = round(float(np.median(site.r1)), 5)
     out = {"passes": passes, "photons": passes * m, "reason": reason, "stats": stats, "start": start}
-    v_gather = None
     if gather:
         out["gather"] = _finish_gather(acc, passes, g, s)
-        v_gather = _gather_variance(acc, passes, g, s)
     if surface is not None:
         out["surface"] = (acc["surf"] / passes, np.sqrt(acc["surf_var"]) / passes, surf_direct)
-    out["averages"] = {}
-    for k, w in avg_w.items():
-        var = acc["avg_var"][k] / passes**2 + float((g.cache.weights.T @ w) ** 2 @ v_gather)
-        out["averages"][k] = (acc["avg"][k] / passes, float(np.sqrt(var)))
+    out["averages"] = _averages(acc, passes, g, s, avg_w) if gather else {}
     out["surface_averages"] = {
         k: (acc["savg"][k] / passes, float(np.sqrt(acc["savg_var"][k])) / passes) for k in savg_w
     }
@@ -607,6 +614,17 @@ def gather_side_for(points: int, rays: int) -> int:
     """The even grid side whose side^2 cells per point fit `rays` in total (8 .. 48)."""
     side = int(np.sqrt(rays / max(points, 1)))
     return int(min(48, max(8, side - side % 2)))
+
+
+def _averages(acc, passes: int, g: _Gather, s: PhotonMapSettings, weights: dict) -> dict:
+    """{name: (weighted mean, its standard error)} after `passes` passes: photon noise of the
+    mean from the batches, plus the records' gather variance through the cache's linear map."""
+    v_gather = _gather_variance(acc, passes, g, s)
+    out = {}
+    for k, w in weights.items():
+        var = acc["avg_var"][k] / passes**2 + float((g.cache.weights.T @ w) ** 2 @ v_gather)
+        out[k] = (acc["avg"][k] / passes, float(np.sqrt(var)))
+    return out
 
 
 def _gather_variance(acc, passes: int, g: _Gather, s: PhotonMapSettings) -> np.ndarray:
@@ -780,13 +798,15 @@ def settings_from(settings) -> PhotonMapSettings:
     unknown = sorted(set(extra) - names)
     if unknown:
         raise SceneError(f"unknown photon map settings: {', '.join(unknown)}")
-    twice = sorted(set(extra) & {"photons", "seed", "target_relative_error", "time_limit_s", "split_factor"})
+    twice = sorted(set(extra) & {"photons", "seed", "target_relative_error", "target_applies_to", "time_limit_s",
+                                 "split_factor"})  # fmt: skip
     if twice:
         raise SceneError(f"set {', '.join(twice)} in the calculation settings, not in extra")
     return PhotonMapSettings(
         photons=int(settings.photons),
         seed=int(settings.seed),
         target_relative_error=settings.target_relative_error,
+        target_applies_to=getattr(settings, "target_applies_to", "points"),
         time_limit_s=settings.time_limit_s,
         split_factor=float(settings.split_factor),
         **extra,

@@ -85,6 +85,9 @@ class VIEW3D_PT_lucerna(bpy.types.Panel):
         row = col.row()
         row.enabled = settings.method != "DIRECT"
         row.prop(settings, "target_error")
+        row = col.row()
+        row.enabled = settings.method != "DIRECT" and settings.target_error > 0.0
+        row.prop(settings, "target_applies_to")
         col.prop(settings, "targets")
 
         if settings.running:

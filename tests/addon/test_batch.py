@@ -43,10 +43,13 @@ def test_demo_scene_direct_matches_the_solver_paper_room(build, tmp_path):
 
 
 def test_demo_scene_default_method_small(build, tmp_path):
-    r = run_batch(build, "--photons", "4000", "--seed", "3", "--rho", "0.3", "--json", tmp_path / "s.json")
+    # a target on E_avg that 8 batches of 250 photons already reach: the run stops there
+    r = run_batch(build, "--photons", "4000", "--seed", "3", "--rho", "0.3", "--json", tmp_path / "s.json",
+                  "--target-error", "0.05", "--target-on", "surface_means")  # fmt: skip
     assert r.returncode == 0, r.stderr
     doc = json.loads((tmp_path / "s.json").read_text())
-    assert doc["method"] == "local_estimation" and doc["seed"] == 3 and doc["photons"] >= 4000 - 16
+    assert doc["method"] == "local_estimation" and doc["seed"] == 3
+    assert doc["stop_reason"] == "target error reached" and doc["photons"] == 8 * (4000 // 16)
     floor = doc["surfaces"]["floor grid"]
     se = np.array(floor["standard_error_lux"])
     assert np.all(se > 0) and floor["E_avg_lux"] > 1349.0  # direct alone is 1349.8 lx
@@ -87,6 +90,7 @@ def test_saved_blend(build, tmp_path):
         (["--method", "RADIOSITY"], "argument --method: invalid choice"),
         (["--seed", "x"], "argument --seed: invalid int value"),
         (["--target-error", "2"], "--target-error 2.0"),
+        (["--target-on", "mean"], "argument --target-on: invalid choice"),
         (["missing.blend"], "missing.blend: no such file"),
         (["notes.txt"], "notes.txt: not a .blend file"),
         (["--bogus"], "unrecognized arguments: --bogus"),

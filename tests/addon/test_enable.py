@@ -87,6 +87,14 @@ def test_scene_settings(empty_scene):
         500_000, 0, 0.0, "CALCULATION_SURFACES"
     )
     assert (settings.scale_mode, settings.range_auto, settings.colour_map) == ("LINEAR", True, "VIRIDIS")
+    # the target error applies to every point unless E_avg is chosen; the solver gets the mode
+    solver_settings = sys.modules["bl_ext.lucerna_checkout.lucerna.operators.calculate"].solver_settings
+    assert settings.target_applies_to == "POINTS"
+    settings.target_error = 0.01
+    assert solver_settings(settings).target_applies_to == "points"
+    settings.target_applies_to = "SURFACE_MEANS"
+    s = solver_settings(settings)
+    assert (s.target_relative_error, s.target_applies_to) == (pytest.approx(0.01), "surface means")
     settings.method = "PHOTON_MAP"
     settings.photons = 250_000
     settings.seed = 7
@@ -119,7 +127,7 @@ def test_panel_draws_existing_properties(empty_scene):
 
     layout = draw_panel("VIEW3D_PT_lucerna", Context())
     drawn = [name for owner, name in layout.props if owner == empty_scene.lucerna]
-    assert drawn == ["method", "photons", "seed", "target_error", "targets"]
+    assert drawn == ["method", "photons", "seed", "target_error", "target_applies_to", "targets"]
     assert layout.record["operators"] == ["lucerna.calculate", "lucerna.clear_results"]
     empty_scene.lucerna.running, empty_scene.lucerna.progress = True, 0.25
     layout = draw_panel("VIEW3D_PT_lucerna", Context())

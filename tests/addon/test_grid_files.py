@@ -87,7 +87,8 @@ def test_export_scene_package_round_trips(build, tmp_path):
     path = tmp_path / "scene.npz"
     assert bpy.ops.lucerna.export_scene(filepath=str(path)) == {"FINISHED"}
     scene, settings = package.load_scene(path)
-    assert settings == {"method": "local_estimation", "photons": 20_000, "seed": 0, "target_relative_error": None}
+    assert settings == {"method": "local_estimation", "photons": 20_000, "seed": 0, "target_relative_error": None,
+                        "target_applies_to": "points"}  # fmt: skip
     assert scene.surfaces.count == 12 and scene.points.count == len(g.data.vertices)
     assert scene.points.surface_names == ("desk",)
     assert [lum.name for lum in scene.luminaires] == ["lamp"]

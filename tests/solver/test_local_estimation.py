@@ -218,3 +218,23 @@ def test_paper_room_floor(room_reference, rho):
     assert 0.6 < np.mean(z**2) < 1.6, np.mean(z**2)
     assert np.abs(z).max() < 6.5
     assert np.sqrt(np.mean((e / point_ref - 1.0) ** 2)) <= 0.01
+
+
+def test_target_error_on_each_surface_mean():
+    """`target_applies_to="surface means"`: the run stops once the standard error of each
+    calculation surface's mean (E_avg) is below the target, although points next to the walls
+    are far from it; with "points" the same target runs to the batch limit."""
+    from solver.scene import SceneError
+    from solver.scenes import paper_room
+
+    scene = paper_room(0.7, grid_cells=10)
+    common = dict(photons_per_batch=4096, min_batches=4, max_batches=24, target_relative_error=0.002, seed=3)
+    res = local_estimation(scene, LocalEstimationSettings(target_applies_to="surface means", **common))
+    assert res.stop_reason == "target error reached" and res.batches < 24
+    e = res.illuminance_lux
+    assert res.standard_error_of(np.ones(e.size)) <= 0.002 * e.mean()
+    assert np.max(res.standard_error_lux / e) > 0.002  # the every-point rule would not have stopped
+    every = local_estimation(scene, LocalEstimationSettings(target_applies_to="points", **common))
+    assert every.stop_reason == "batch limit" and every.batches == 24
+    with pytest.raises(SceneError, match="surface means"):
+        local_estimation(scene, LocalEstimationSettings(target_applies_to="mean", **common))

@@ -412,3 +412,23 @@ def test_surface_values_in_room_corners_and_off_surface():
     refl = e - res.direct_lux[:8]
     diff = refl[:4] - refl[4:]
     assert np.all(np.abs(diff) < 4.5 * np.hypot(se[:4], se[4:]) + 0.03 * refl[4:]), (refl, se)
+
+
+def test_target_error_on_each_surface_mean():
+    """With target_applies_to="surface means" the passes stop once each calculation surface's
+    mean has the target standard error (photon and gather parts), not every point."""
+    scene = scenes.paper_room(0.7, grid_cells=10)
+    s = PhotonMapSettings(photons=1_000_000, photons_per_pass=50_000, target_relative_error=0.003,
+                          target_applies_to="surface means", seed=3)  # fmt: skip
+    res = photon_map(scene, s)
+    assert res.stop_reason == "target error reached" and res.passes < 20
+    (mean, se), = res.averages.values()
+    assert se <= 0.003 * mean
+    assert np.max(res.standard_error_lux / res.illuminance_lux) > 0.003  # points are not there yet
+    with pytest.raises(SceneError, match="surface means"):
+        replace(s, target_applies_to="every point").validated()
+    # through the API
+    api = calculate(scene, CalculationSettings(method="photon_map", photons=1_000_000, seed=3,
+                                                target_relative_error=0.003, target_applies_to="surface means",
+                                                extra={"photons_per_pass": 50_000}))  # fmt: skip
+    assert api.stop_reason == "target error reached" and api.photons == res.photons
