@@ -10,13 +10,12 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from reference_solutions import configuration_factors, enclosures, sobolev
-from reference_solutions.radiosity import BoxRadiosity, PointLuminaires, three_surface_balance
+from reference_solutions import configuration_factors, enclosures, paper_room, sobolev
+from reference_solutions.radiosity import BoxRadiosity
 
 SHARED = Path(os.environ.get("LUCERNA_SHARED", "/work/shared"))
 
@@ -69,9 +68,9 @@ def sobolev_metrics(estimate: np.ndarray, reference: np.ndarray) -> dict:
 
 # -- the paper's room --------------------------------------------------------------------------
 
-ROOM = (10.0, 10.0, 4.0)
+ROOM = paper_room.ROOM
 ROOM_RHOS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
-ROOM_FLOOR_FRACTION = 0.749  # NOTES.md: reproduces the paper's balance column to 1 lx
+ROOM_FLOOR_FRACTION = paper_room.ROOM_FLOOR_FRACTION
 
 #: NOTES.md, validation 2: rho -> (photon maps, local est., DIALux, Lightscape, three-surface balance)
 PAPER_ROOM = {
@@ -95,53 +94,8 @@ def room_subgrid(step: int = 4, first: int = 1, cells: int = 40) -> np.ndarray:
     return (idx[:, None] * cells + idx[None, :]).ravel()
 
 
-@dataclass
-class RoomReference:
-    rho: float
-    #: converged (flux-conserving, "exact" form factors, 4 x 4 Gauss direct, 0.25 m) floor patch mean
-    floor_mean: float
-    #: (1600,) illuminance at the 40 x 40 cell centres from the converged exitance, x-major, lux
-    centre_grid: np.ndarray
-    #: shared JSON (patch-centre solution): floor_grid_mean and its 1600 values
-    json_mean: float
-    json_grid: np.ndarray
-    #: the utilisation-factor three-surface balance (74.9 % direct to the floor)
-    balance: float
-
-
-@lru_cache(maxsize=1)
-def _room_boxes():
-    exact = BoxRadiosity(ROOM, 0.25, method="exact")
-    centre = BoxRadiosity(ROOM, 0.25, method="centre")
-    lum = _room_luminaires()
-    return exact, centre, exact.direct(lum, ("gauss", 4)), centre.direct(lum, "centre")
-
-
-@lru_cache(maxsize=1)
-def _room_json():
-    return json.loads((SHARED / "reference" / "paper_room.json").read_text())
-
-
-def _room_luminaires() -> PointLuminaires:
-    lum = _room_json()["luminaire"]
-    return PointLuminaires(lum["positions"], lum["gamma_deg"], lum["cd"])
-
-
-def room_reference(rho: float) -> RoomReference:
-    exact, centre, d_exact, d_centre = _room_boxes()
-    sol = exact.solve(d_exact, rho)
-    e = exact.join({f: sol[f] for f in exact.faces})
-    # centre values: the converged exitance gathered at the patch centres with exact point-to-patch factors
-    r = np.full(e.size, float(rho))
-    e_centre = centre.join(d_centre) + centre.gather(r * e)
-    grid = centre.split(e_centre)["floor"].ravel()  # [ix, iy] -> x-major
-    case = next(c for c in _room_json()["cases"] if abs(c["rho"] - rho) < 1e-9)
-    total_flux = 100 * 1800.0
-    bal = three_surface_balance(*ROOM, rho, total_flux, ROOM_FLOOR_FRACTION)["floor"]
-    return RoomReference(
-        rho, float(sol["face_means"]["floor"]), grid, float(case["floor_grid_mean"]),
-        np.asarray(case["floor_grid_lux"], float), float(bal),
-    )  # fmt: skip
+# the converged room: reference_solutions.paper_room (shared with the tests and the other benchmarks)
+RoomReference, room_reference = paper_room.RoomReference, paper_room.room_reference
 
 
 # -- closed enclosures -------------------------------------------------------------------------
@@ -205,7 +159,7 @@ def point_direct_reference(points, normals, source, intensity_cd=1.0) -> np.ndar
 
 def table_direct_reference(points, normals) -> np.ndarray:
     """The paper-room luminaire table (shared JSON, linear in gamma) at the room's 100 positions."""
-    return _room_luminaires().illuminance(points, normals)
+    return paper_room.room_luminaires().illuminance(points, normals)
 
 
 def rectangle_direct_reference(points, normals, centre, u, v, a, b, flux_lm) -> np.ndarray:

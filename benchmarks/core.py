@@ -26,7 +26,6 @@ Timings are the best of 3 (the machine may be shared: compare ratios measured in
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import platform
 import sys
@@ -36,8 +35,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+for p in (ROOT, ROOT / "benchmarks"):
+    if str(p) not in sys.path:
+        sys.path.insert(0, str(p))
 
+import machine  # noqa: E402
 from embreex import rtcore_scene  # noqa: E402
 from embreex.mesh_construction import TriangleMesh  # noqa: E402
 
@@ -70,24 +72,12 @@ def table(title, header, rows):
 
 
 def machine_info():
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        usable = len(os.sched_getaffinity(0))
-    except AttributeError:
-        usable = os.cpu_count()
-    load = ", ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "n/a"
+    m = machine.describe()
     import embreex
 
-    print(f"date      {datetime.datetime.now().astimezone().isoformat(timespec='seconds')}")
-    print(f"machine   {platform.node()}  {cpu}  nproc {usable} (os.cpu_count {os.cpu_count()})")
-    print(f"load avg  {load} (1, 5, 15 min) at start")
+    print(f"date      {m['date']}")
+    print(f"machine   {m['node']}  {m['cpu']}  nproc {m['nproc']} (os.cpu_count {os.cpu_count()})")
+    print(f"load avg  {m['load']} (1, 5, 15 min) at start")
     print(f"python    {platform.python_version()}  numpy {np.__version__}  embreex {embreex.__version__}")
     print(f"wrapper   default threads {RayCaster(np.zeros((0, 3, 3))).threads}\n", flush=True)
 

@@ -2,8 +2,9 @@
 
     ./lucerna.sh python benchmarks/local_estimation.py [--quick]
 
-Prints tables like the paper's Table 1 (Sobolev) and Table 2 (the room), plus enclosures,
-the double local estimate and the stopping rule. References: reference_solutions
+Prints tables like the paper's Table 1 (Sobolev) and Table 2 (the room), plus enclosures (area
+averages, and every point of a sphere), 20 seeds against the reported standard error, the double
+local estimate and the stopping rule. References: reference_solutions
 (Sobolev's Hankel integral; converged flux-conserving radiosity of the room at 0.25 m
 patches; Phi / (A (1 - rho)) for enclosures). Wall times are for this machine, whatever
 else it is doing: compare rows of one run.
@@ -12,7 +13,6 @@ else it is doing: compare rows of one run.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -24,12 +24,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from reference_solutions import radiosity, sobolev  # noqa: E402
+from reference_solutions import paper_room as converged_room  # noqa: E402
+from reference_solutions import sobolev  # noqa: E402
 from solver.local_estimation import LocalEstimationSettings, local_estimation, luminance  # noqa: E402
 from solver.scene import CalculationPoints, Scene  # noqa: E402
 from solver.scenes import closed_box, closed_sphere, paper_room, sobolev_planes  # noqa: E402
 
-SHARED = Path(os.environ.get("LUCERNA_SHARED", ROOT.parent / "shared"))
 PAPER_TABLE1 = [  # the paper's published figures (NOTES.md): method, delta %, sigma lx, r, time
     ("paper: photon maps", 3.64, 0.0496, 0.9963, "2 s"),
     ("paper: local estimations", 2.14, 0.0214, 0.9999, "2 s"),
@@ -70,26 +70,16 @@ def sobolev_table(photon_counts, seeds=(0, 1, 2)) -> None:
     print()
 
 
-def room_reference(rho: float, lum) -> tuple[float, np.ndarray]:
-    box = radiosity.BoxRadiosity((10, 10, 4), 0.25, method="exact")
-    sol = box.solve(box.direct(lum, ("gauss", 4)), rho)
-    return float(sol["face_means"]["floor"]), np.asarray(sol["floor"]).ravel()
-
-
 def room_table(rhos, photons_per_batch: int, batches: int) -> None:
-    ref = json.loads((SHARED / "reference" / "paper_room.json").read_text())
-    lum = radiosity.PointLuminaires(
-        np.array(ref["luminaire"]["positions"]), np.array(ref["luminaire"]["gamma_deg"]),
-        np.array(ref["luminaire"]["cd"]),
-    )
-    cases = {round(c["rho"], 3): c for c in ref["cases"]}
+
     print("Table 2. The paper's room (10 x 10 x 4 m, 100 x 1800 lm): floor average illuminance, lx")
-    print("reference: converged flux-conserving radiosity (0.25 m patches, reference_solutions.radiosity);")
+    print("reference: converged flux-conserving radiosity (0.25 m patches) at the cell centres, reference_solutions.paper_room;")
     print(f"Lucerna: {photons_per_batch * batches:,} photons ({batches} batches), 40 x 40 cell-centre floor grid\n")
     print(f"{'rho':>4s} {'converged':>9s} {'JSON':>8s} {'Lucerna':>8s} {'error %':>8s} {'SE %':>6s} {'RMS %':>6s} "
           f"{'wall s':>6s} | {'paper PM':>8s} {'paper LE':>8s} {'DIALux':>7s} {'Lightsc.':>8s} {'3-surf.':>7s}")
     for rho in rhos:
-        floor_ref, grid_ref = room_reference(rho, lum)
+        ref = converged_room.room_reference(rho)
+        floor_ref, grid_ref = ref.floor_mean, ref.centre_grid
         scene = paper_room(rho)
         res = local_estimation(scene, LocalEstimationSettings(
             photons_per_batch=photons_per_batch, min_batches=batches, max_batches=batches, seed=1))
@@ -98,7 +88,7 @@ def room_table(rhos, photons_per_batch: int, batches: int) -> None:
         se_avg = res.standard_error_of(np.ones(e.size))
         rms = float(np.sqrt(np.mean((e / grid_ref - 1.0) ** 2)))
         p = PAPER_TABLE2[round(rho, 1)]
-        print(f"{rho:4.1f} {floor_ref:9.1f} {cases[round(rho, 3)]['floor_grid_mean']:8.1f} {avg:8.1f} "
+        print(f"{rho:4.1f} {floor_ref:9.1f} {ref.json_mean:8.1f} {avg:8.1f} "
               f"{100 * (avg / floor_ref - 1):+8.3f} {100 * se_avg / avg:6.3f} {100 * rms:6.2f} {res.seconds:6.1f} | "
               f"{p[0]:8d} {p[1]:8d} {p[2]:7d} {p[3]:8d} {p[4]:7d}")
     print("(paper columns: the paper's published values; its max deviation 0.725% for local estimations)\n")
@@ -132,9 +122,57 @@ def enclosure_table(photons_per_batch: int) -> None:
     print("(random points uniform over the surface; SE includes the spatial sampling of the average)\n")
 
 
+def sphere_points_table() -> None:
+    """Every point of a sphere against rho Phi / (A (1 - rho)): z of each point's reflected
+    illuminance. With an off-centre source the 5120-facet polyhedron is not uniform point by
+    point (its radiosity is not, and its own facet is dark, its neighbours tilted): that row
+    shows the polyhedron's own ~0.08 % pattern, not the estimator's error."""
+    print("Sphere, every point: 120 points uniform over a 5120-facet sphere (rho 0.5), 10 batches x 30,000 photons")
+    print(f"{'source':12s} {'within 3 SE':>11s} {'RMS z':>6s} {'max |z|':>7s} {'mean |err| %':>12s} {'mean SE %':>9s}")
+    for label, source in (("centre", (0.0, 0.0, 0.0)), ("off-centre", (0.3, -0.2, 0.1))):
+        base, area = closed_sphere(rho=0.5, subdivisions=4, source_m=source)
+        tri = base.surfaces.triangles_m.astype(np.float64)
+        rng = np.random.default_rng(1)
+        k = rng.choice(len(tri), 120, p=area / area.sum())
+        u = rng.random((120, 2))
+        u[u.sum(1) > 1] = 1.0 - u[u.sum(1) > 1]
+        pts = tri[k, 0] + u[:, :1] * (tri[k, 1] - tri[k, 0]) + u[:, 1:] * (tri[k, 2] - tri[k, 0])
+        scene = Scene(base.surfaces, CalculationPoints(pts, base.surfaces.normals()[k]), base.luminaires)
+        res = local_estimation(scene, LocalEstimationSettings(photons_per_batch=30_000, min_batches=10,
+                                                              max_batches=10, seed=3))
+        exact = 0.5 * 1000.0 / (area.sum() * 0.5)
+        z = (res.reflected_lux - exact) / res.standard_error_lux
+        print(f"{label:12s} {100 * np.mean(np.abs(z) < 3):10.1f}% {np.sqrt(np.mean(z**2)):6.2f} {np.abs(z).max():7.2f} "
+              f"{100 * np.mean(np.abs(res.reflected_lux / exact - 1)):12.3f} "
+              f"{100 * np.mean(res.standard_error_lux / exact):9.3f}")
+    print("(10 batches: z follows Student's t with 9 degrees of freedom, 98.5 % of points within 3 SE)\n")
+
+
+def seeds_table() -> None:
+    """20 independent runs on Sobolev's planes (both planes, 42 points): is the mean unbiased, and
+    does the reported standard error match the scatter between runs?"""
+    r = np.arange(0.0, 2.0001, 0.1)
+    base = sobolev_planes(radii_m=r)
+    pos = np.concatenate([base.points.positions_m, base.points.positions_m * [1, 1, -1]])
+    nrm = np.concatenate([base.points.normals, -base.points.normals])
+    scene = Scene(base.surfaces, CalculationPoints(pos, nrm), base.luminaires)
+    exact = np.concatenate([sobolev.reflected_lux(r, p, 0.9, 0.9, 0.5, 0.5, 1.0) for p in (1, 2)])
+    runs = [local_estimation(scene, LocalEstimationSettings(photons_per_batch=1500, min_batches=8, max_batches=8,
+                                                            seed=s)) for s in range(20)]  # fmt: skip
+    est = np.array([run.reflected_lux for run in runs])
+    se = np.array([run.standard_error_lux for run in runs])
+    z_mean = (est.mean(axis=0) - exact) / (est.std(axis=0, ddof=1) / np.sqrt(len(runs)))
+    ratio = np.sqrt(np.mean(se**2, axis=0)) / est.std(axis=0, ddof=1)
+    print("20 seeds, Sobolev's planes (42 points, 8 batches x 1,500 photons each run)")
+    print(f"mean of the 20 runs vs exact: max |z| = {np.abs(z_mean).max():.2f} over 42 points (target 3); "
+          f"reported / observed SE: RMS {np.sqrt(np.mean(ratio**2)):.3f}, range {ratio.min():.2f}-{ratio.max():.2f} "
+          "(target within 30 %)\n")
+
+
 def luminance_table() -> None:
     rho = 0.6
-    scene, area = closed_sphere(rho=rho, subdivisions=4)
+    # centred source: the sphere's reflected field is then uniform point by point (sphere_points_table)
+    scene, area = closed_sphere(rho=rho, subdivisions=4, source_m=(0.0, 0.0, 0.0))
     rng = np.random.default_rng(2)
     origins = rng.uniform(-0.4, 0.4, (200, 3))
     dirs = rng.normal(size=(200, 3))
@@ -170,6 +208,8 @@ def main() -> None:
     room_table((0.0, 0.3, 0.5, 0.7, 0.9) if args.quick else tuple(np.round(np.arange(0.0, 0.91, 0.1), 1)),
                16_384, 16)
     enclosure_table(3000)
+    sphere_points_table()
+    seeds_table()
     luminance_table()
     stopping_table()
     print(f"total {time.perf_counter() - start:.0f} s")

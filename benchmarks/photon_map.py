@@ -17,17 +17,15 @@ Sections (each prints a table: variant, error, time):
 * surface: values at every face corner of the room from the map (the false-colour view), per face
   mean against the converged radiosity.
 
-Per-point reference for the room: exact direct light at the grid point plus the reflected part
-of the flux-conserving 0.25 m radiosity (`BoxRadiosity(..., "exact")`, converged to 0.003 %);
-the floor average reference is that solution's floor mean (reference_solutions/README.md).
+Per-point reference for the room: the converged flux-conserving 0.25 m radiosity gathered at the
+grid's cell centres (`reference_solutions.paper_room`, converged to 0.003 % in the floor mean); the
+floor average reference is that solution's floor mean (reference_solutions/README.md).
 Timings are wall-clock, best of `--repeats` runs (the machine is shared: compare ratios).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -37,14 +35,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from reference_solutions import sobolev  # noqa: E402
-from reference_solutions.radiosity import BoxRadiosity, PointLuminaires  # noqa: E402
+from reference_solutions import paper_room, sobolev  # noqa: E402
 from solver import scenes  # noqa: E402
 from solver.photometry import Isotropic  # noqa: E402
 from solver.photon_map import PhotonMapSettings, photon_map, surface_illuminance  # noqa: E402
 from solver.scene import CalculationPoints, Luminaire, Scene, Surfaces  # noqa: E402
 
-SHARED = Path(os.environ.get("LUCERNA_SHARED", "/work/shared"))
 VARIANTS = ("global", "indirect", "paper")
 
 
@@ -125,27 +121,10 @@ def bench_sobolev(args):
 
 
 # --- the paper's room ---------------------------------------------------------------------------
-_ROOM_REF: dict = {}
-
-
 def room_reference(rho: float):
-    """(per-point reference at the 40 x 40 cell centres, converged floor mean)."""
-    if not _ROOM_REF:
-        data = json.loads((SHARED / "reference" / "paper_room.json").read_text())
-        lum = data["luminaire"]
-        lums = PointLuminaires(lum["positions"], lum["gamma_deg"], lum["cd"])
-        box = BoxRadiosity(data["room"], 0.25, method="exact")
-        ed = box.direct(lums, ("gauss", 4))
-        pts = scenes.paper_room(0.0).points
-        _ROOM_REF["box"], _ROOM_REF["ed"] = box, ed
-        _ROOM_REF["point_direct"] = lums.illuminance(pts.positions_m, np.array([0.0, 0.0, 1.0]))
-        _ROOM_REF["json"] = {round(c["rho"], 3): np.array(c["floor_grid_lux"]) for c in data["cases"]}
-    key = round(rho, 3)
-    if key not in _ROOM_REF:
-        sol = _ROOM_REF["box"].solve(_ROOM_REF["ed"], rho)
-        reflected = (sol["floor"] - sol["direct"]["floor"]).ravel()  # [ix, iy] x-major = the grid order
-        _ROOM_REF[key] = (_ROOM_REF["point_direct"] + reflected, sol["face_means"]["floor"])
-    return _ROOM_REF[key]
+    """(per-point reference at the 40 x 40 cell centres, converged floor mean): reference_solutions.paper_room."""
+    r = paper_room.room_reference(rho)
+    return r.centre_grid, r.floor_mean
 
 
 def room_scores(res, rho):
@@ -344,9 +323,7 @@ def bench_surface(args):
     corner on a room edge or in a room corner relies on the boundary correction."""
     rows = []
     photons = 300_000 if args.quick else 1_000_000
-    data = json.loads((SHARED / "reference" / "paper_room.json").read_text())
-    lum = data["luminaire"]
-    lums = PointLuminaires(lum["positions"], lum["gamma_deg"], lum["cd"])
+    lums = paper_room.room_luminaires()
     for rho in (0.5, 0.9):
         scene = scenes.paper_room(rho, cell_m=0.5)
         surf = scene.surfaces
@@ -361,8 +338,8 @@ def bench_surface(args):
         for nvec in np.unique(normals.round(6), axis=0):
             sel = np.all(np.isclose(normals, nvec), axis=1)
             e_dir[sel] = lums.illuminance(inside[sel], nvec)
-        room_reference(rho)
-        sol = _ROOM_REF["box"].solve(_ROOM_REF["ed"], rho)
+        box, _, direct_exitance, _ = paper_room.room_boxes()
+        sol = box.solve(direct_exitance, rho)
         names = surf.object_names
         weights = {name: area * (surf.object_id[tri_of] == k) for k, name in enumerate(names)}
         for direct in ("map", "exact"):

@@ -26,7 +26,6 @@ printed beside each row. Times are wall seconds on a shared 2-core machine (nois
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import platform
 import sys
@@ -42,6 +41,7 @@ for p in (ROOT, ROOT / "benchmarks"):
         sys.path.insert(0, str(p))
 
 import cases  # noqa: E402
+import machine  # noqa: E402
 import radiance_peer as rp  # noqa: E402
 
 from solver import scenes  # noqa: E402
@@ -122,19 +122,10 @@ def pct(x, digits=2):
 
 
 def machine_info():
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    print(f"date      {datetime.datetime.now().astimezone().isoformat(timespec='seconds')}")
-    print(f"machine   {platform.node()}  {cpu}  nproc {usable}")
-    print(f"load avg  {load} (1, 5, 15 min) at start (the machine is shared: timings are noisy)")
+    m = machine.describe()
+    print(f"date      {m['date']}")
+    print(f"machine   {m['node']}  {m['cpu']}  nproc {m['nproc']}")
+    print(f"load avg  {m['load']} (1, 5, 15 min) at start (the machine is shared: timings are noisy)")
     print(f"python    {platform.python_version()}  numpy {np.__version__}")
     print(f"radiance  {rp.radiance_version()} (pyradiance {_pyradiance_version()})")
     print(f"command   ./lucerna.sh bench benchmarks/validation.py {' '.join(sys.argv[1:])}\n", flush=True)

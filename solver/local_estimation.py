@@ -41,7 +41,7 @@ from scipy.spatial import cKDTree
 from .control import RunControl, control_or_default
 from .direct import direct_illuminance_at
 from .near_field import disc_kernel
-from .photon_tracer import Collisions, PhotonTracer
+from .photon_tracer import PhotonTracer
 from .raytrace import RayCaster
 from .scene import CalculationPoints, Scene, SceneError
 
@@ -184,7 +184,7 @@ class _ReflectedEstimator:
         self.rays = 0
 
     def _close_pairs(self, y, ny, a, rng: np.random.Generator, threshold: np.ndarray) -> np.ndarray:
-        """Exact sum over every (point, collision) pair closer than `radius`; see `batch`."""
+        """Exact sum over every (point, collision) pair closer than `radius`; see `batch_arrays`."""
         found = self._points_tree.sparse_distance_matrix(cKDTree(y), self.radius, output_type="ndarray")
         out = np.zeros(self.x.shape[0])
         i_all, j_all = found["i"].astype(np.int64), found["j"].astype(np.int64)
@@ -218,13 +218,9 @@ class _ReflectedEstimator:
                 self.rays += int(i.size)
         return out
 
-    def batch(self, col: Collisions, rng_seed: np.random.SeedSequence) -> np.ndarray:
-        """One independent estimate of the reflected illuminance at every point."""
-        a = col.flux_lm * col.reflectance / np.pi
-        return self.batch_arrays(col.position_m, col.normal, a, rng_seed)
-
     def batch_arrays(self, y, ny, a, rng_seed: np.random.SeedSequence) -> np.ndarray:
-        """`batch` from the collisions' positions, normals and re-emitted flux / pi (lm)."""
+        """One independent estimate of the reflected illuminance at every point, from one batch's
+        collisions: positions, normals (towards the side they were hit from), re-emitted flux / pi (lm)."""
         p_count = self.x.shape[0]
         useful = a > 0.0
         if self.plane is not None:
