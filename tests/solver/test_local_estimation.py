@@ -97,10 +97,11 @@ def _area_average_check(res, exact: float) -> None:
 def test_sphere_reflected_is_uniform_at_every_point(rho):
     """Sphere: rho Phi / (A (1 - rho)) at every point; points uniform over the surface (edges
     and corners of facets included). The source is at the centre: a polyhedron's reflected
-    field is uniform only where its radiosity is (its own facet is dark, its neighbours are
-    tilted), and with an off-centre source the 5120-facet sphere departs from the uniform
-    value by ~0.08 % point to point (measured: the same pattern for every seed), which the
-    quasi-random photons resolve. The area average is exact for any source (next tests)."""
+    field is uniform only where its radiosity is (a point off its facet's centre sees the rest
+    through a tilted plane), and with an off-centre source the 5120-facet sphere departs from
+    the uniform value by ~0.2 % of the reflected part point to point (the same pattern for
+    every seed; benchmarks/local_estimation.py, "Sphere, every point"); centred, ~0.02 %, far
+    below this run's SE. The area average is exact for any source (next tests)."""
     base, area = closed_sphere(rho=rho, subdivisions=4, source_m=(0.0, 0.0, 0.0))
     scene = Scene(base.surfaces, _uniform_surface_points(base, 120, seed=1), base.luminaires)
     res = local_estimation(scene, _settings(3000, 10, seed=3))
