@@ -124,13 +124,16 @@ def enclosure_table(photons_per_batch: int) -> None:
 
 def sphere_points_table() -> None:
     """Every point of a sphere against rho Phi / (A (1 - rho)): z of each point's reflected
-    illuminance. With an off-centre source the 5120-facet polyhedron is not uniform point by
-    point (its radiosity is not, and its own facet is dark, its neighbours tilted): that row
-    shows the polyhedron's own ~0.08 % pattern, not the estimator's error."""
-    print("Sphere, every point: 120 points uniform over a 5120-facet sphere (rho 0.5), 10 batches x 30,000 photons")
-    print(f"{'source':12s} {'within 3 SE':>11s} {'RMS z':>6s} {'max |z|':>7s} {'mean |err| %':>12s} {'mean SE %':>9s}")
-    for label, source in (("centre", (0.0, 0.0, 0.0)), ("off-centre", (0.3, -0.2, 0.1))):
-        base, area = closed_sphere(rho=0.5, subdivisions=4, source_m=source)
+    illuminance. A polyhedron is uniform point by point only as far as its radiosity is (a point
+    off its facet's centre sees the rest through a tilted plane): with an off-centre source the
+    5120-facet sphere shows its own ~0.2 % pattern, centred ~0.02 %, halved again at 20,480."""
+    print("Sphere, every point: 120 points uniform over a geodesic sphere (rho 0.5), 10 batches x 30,000 photons")
+    print(f"{'facets, source, seed':28s} {'within 3 SE':>11s} {'RMS z':>6s} {'max |z|':>7s} {'mean |err| %':>12s} "
+          f"{'mean SE %':>9s}")  # fmt: skip
+    centre, off = (0.0, 0.0, 0.0), (0.3, -0.2, 0.1)
+    for subdivisions, label, source, seed in ((5, "centre", centre, 3), (5, "centre", centre, 4),
+                                              (4, "centre", centre, 3), (4, "off-centre", off, 3)):  # fmt: skip
+        base, area = closed_sphere(rho=0.5, subdivisions=subdivisions, source_m=source)
         tri = base.surfaces.triangles_m.astype(np.float64)
         rng = np.random.default_rng(1)
         k = rng.choice(len(tri), 120, p=area / area.sum())
@@ -139,13 +142,13 @@ def sphere_points_table() -> None:
         pts = tri[k, 0] + u[:, :1] * (tri[k, 1] - tri[k, 0]) + u[:, 1:] * (tri[k, 2] - tri[k, 0])
         scene = Scene(base.surfaces, CalculationPoints(pts, base.surfaces.normals()[k]), base.luminaires)
         res = local_estimation(scene, LocalEstimationSettings(photons_per_batch=30_000, min_batches=10,
-                                                              max_batches=10, seed=3))
+                                                              max_batches=10, seed=seed))
         exact = 0.5 * 1000.0 / (area.sum() * 0.5)
         z = (res.reflected_lux - exact) / res.standard_error_lux
-        print(f"{label:12s} {100 * np.mean(np.abs(z) < 3):10.1f}% {np.sqrt(np.mean(z**2)):6.2f} {np.abs(z).max():7.2f} "
+        print(f"{f'{len(area):,}, {label}, {seed}':28s} {100 * np.mean(np.abs(z) < 3):10.1f}% {np.sqrt(np.mean(z**2)):6.2f} {np.abs(z).max():7.2f} "
               f"{100 * np.mean(np.abs(res.reflected_lux / exact - 1)):12.3f} "
               f"{100 * np.mean(res.standard_error_lux / exact):9.3f}")
-    print("(10 batches: z follows Student's t with 9 degrees of freedom, 98.5 % of points within 3 SE)\n")
+    print("(10 batches: z follows Student's t with 9 degrees of freedom: RMS 1.13, 98.5 % of points within 3 SE)\n")
 
 
 def seeds_table() -> None:
