@@ -130,6 +130,46 @@ class CalculationResult:
     stats: dict = field(default_factory=dict)
 
 
+def local_estimation_settings(s: CalculationSettings):
+    """LocalEstimationSettings from the API's settings (`extra["batches"]`: batches, default 16)."""
+    from .local_estimation import LocalEstimationSettings
+
+    batches = int(s.extra.get("batches", 16))
+    if batches < 2:
+        raise SceneError(f"local estimation needs at least 2 batches (its standard error), got {batches}")
+    return LocalEstimationSettings(
+        photons_per_batch=max(1, s.photons // batches),
+        min_batches=min(8, batches),
+        max_batches=batches,
+        target_relative_error=s.target_relative_error,
+        target_applies_to=s.target_applies_to,
+        time_limit_s=s.time_limit_s,
+        split_factor=s.split_factor,
+        seed=s.seed,
+        threads=resolve_threads(s.threads),
+        **{k: v for k, v in s.extra.items() if k != "batches"},
+    )
+
+
+def local_estimation_result(scene: Scene, s: CalculationSettings, r, start: float) -> CalculationResult:
+    """The API's result of a local estimation run `r`, with each calculation surface's mean and
+    the SE of that mean (from the independent batches: the points' errors are correlated, so it is
+    not the per-point SE over sqrt(points))."""
+    means = {}
+    for k, name in enumerate(scene.points.surface_names):
+        on = scene.points.surface_id == k
+        if np.any(on):
+            w = on.astype(np.float64)
+            means[name] = {"mean": float(r.illuminance_lux[on].mean()), "standard_error": r.standard_error_of(w)}
+    return CalculationResult(
+        r.illuminance_lux, r.direct_lux, r.standard_error_lux, "local_estimation", r.photons, s.seed,
+        time.perf_counter() - start, r.stop_reason,
+        stats={"pairs": r.pairs, "shadow_rays": r.shadow_rays, "batches": r.batches,
+               "pairs_per_second": r.pairs_per_second, "surface_means_lux": means,
+               "batch_seconds": r.batch_seconds},
+    )  # fmt: skip
+
+
 @with_thread_limit
 def calculate(scene: Scene, settings: CalculationSettings | None = None, control: RunControl | None = None):
     """Illuminance at the scene's calculation points by the chosen method."""
@@ -178,40 +218,10 @@ def _calculate(scene: Scene, s: CalculationSettings, control: RunControl, caster
             time.perf_counter() - start, stats={"shadow_rays": d.shadow_rays, "pairs": d.pairs},
         )
     if s.method == "local_estimation":
-        from .local_estimation import LocalEstimationSettings, local_estimation
+        from .local_estimation import local_estimation
 
-        batches = int(s.extra.get("batches", 16))
-        if batches < 2:
-            raise SceneError(f"local estimation needs at least 2 batches (its standard error), got {batches}")
-        per_batch = max(1, s.photons // batches)
-        le = LocalEstimationSettings(
-            photons_per_batch=per_batch,
-            min_batches=min(8, batches),
-            max_batches=batches,
-            target_relative_error=s.target_relative_error,
-            target_applies_to=s.target_applies_to,
-            time_limit_s=s.time_limit_s,
-            split_factor=s.split_factor,
-            seed=s.seed,
-            threads=resolve_threads(s.threads),
-            **{k: v for k, v in s.extra.items() if k != "batches"},
-        )
-        r = local_estimation(scene, le, control, caster=caster)
-        # each calculation surface's mean and the SE of that mean (from the independent batches:
-        # the points' errors are correlated, so it is not the per-point SE over sqrt(points))
-        means = {}
-        for k, name in enumerate(scene.points.surface_names):
-            on = scene.points.surface_id == k
-            if np.any(on):
-                w = on.astype(np.float64)
-                means[name] = {"mean": float(r.illuminance_lux[on].mean()), "standard_error": r.standard_error_of(w)}
-        return CalculationResult(
-            r.illuminance_lux, r.direct_lux, r.standard_error_lux, "local_estimation", r.photons, s.seed,
-            time.perf_counter() - start, r.stop_reason,
-            stats={"pairs": r.pairs, "shadow_rays": r.shadow_rays, "batches": r.batches,
-                   "pairs_per_second": r.pairs_per_second, "surface_means_lux": means,
-                   "batch_seconds": r.batch_seconds},
-        )  # fmt: skip
+        r = local_estimation(scene, local_estimation_settings(s), control, caster=caster)
+        return local_estimation_result(scene, s, r, start)
     try:
         from . import photon_map
     except ImportError as exc:

@@ -57,11 +57,11 @@ from .control import ForwardingControl
 from .scene import SceneError
 
 #: photons of each pilot (fewer when the settings' photon limit is small)
-PILOT_PHOTONS = 24_000
+PILOT_PHOTONS = 16_000
 #: local estimation's pilot batches (their wall time over their count times a batch)
-PILOT_BATCHES = 12
+PILOT_BATCHES = 8
 # no target error is invented when none is set: the photon budget decides then (module doc, 3.)
-#: the pilots' "worst point": this quantile of the points' relative SE (see _worst_variance)
+#: the pilots' "worst point": this quantile of the points' relative SE (see noisy_worst_variance)
 WORST_QUANTILE = 0.995
 #: local estimation is kept unless the photon map is predicted faster by more than this fraction
 TIE_MARGIN = 0.10
@@ -76,14 +76,17 @@ PM_ALPHA = 0.7
 
 METHODS = ("local_estimation", "photon_map")
 _NAME = {"local_estimation": "local estimation", "photon_map": "the photon map"}
-#: photons (x 2 batches) of the timed photon trace
-TRACE_PROBE = 16_000
 #: local estimation's second pilot: 2 batches of this many times the first pilot's batch
 SECOND_SIZE = 16
 #: the photon map's pilot may take at most this share of local estimation's predicted run (it
 #: is stopped there: its set-up alone is then too large a part of the run to win), or this long
-PM_PILOT_SHARE = 0.08
-PM_PILOT_MIN_S = 0.5
+PM_PILOT_SHARE = 0.25
+#: local estimation's need, as multiples of the pilot's prediction, its batch size is chosen for
+NEED_FACTORS = (1.0, 2.0, 4.0)
+#: photons (x 2 batches) of the timed photon trace
+TRACE_PROBE = 16_000
+#: draws of the stopping rule's noise (noisy_worst_variance)
+SIM_DRAWS = 33
 #: api.MAX_PHOTONS["local_estimation"] (not imported: the api imports this module)
 MAX_PHOTONS_LE = 50_000_000
 
@@ -210,24 +213,35 @@ def predict(pilot: Pilot, target: float | None, limit: int) -> Prediction:
         if target is None:
             photons, sec, err = _le(pilot, limit, limit, 16)
             return Prediction(pilot.method, limit, limit, sec, err, True)
-        # the batch size of the least predicted time: B(n) = v(n) / (t^2 n) batches (the checks
-        # at 8, 12, ...), each of the batch time t(n); a geometric grid from the first pilot's size
-        # (batches held below the collision-subset cap were tried: on the room 450 small batches
-        # at 0.47 s each took 213 s for 0.5 %; and a sixteenth of the need lost on Sobolev, whose
-        # bigger batches are 4x more efficient per photon)
-        best = None
-        for n_b in np.unique(np.geomspace(max(pilot.batch_photons[0], 100), max(limit // 8, 200), 64).astype(int)):
-            b = max(8, int(math.ceil(le_variance(pilot, n_b) / (target**2 * n_b))))
-            b = 8 + 4 * int(math.ceil((b - 8) / 4))
-            sec = pilot.fixed_s + b * le_batch_seconds(pilot, n_b)
-            if best is None or sec < best[0]:
-                best = (sec, int(n_b), b)
-        _, n_b, b = best
+        # The batch size n: B(n) = v(n) / (t^2 n) batches (the checks at 8, 12, ...), each of the
+        # batch time t(n), over a geometric grid from the first pilot's size. The need is uncertain:
+        # measured 2x (the room), 3x (Sobolev) and 4x (the 64-room floor, whose visibility
+        # culling makes a batch heavy-tailed) above the pilot's prediction; where a batch's time
+        # grows slowly with its photons, too large a batch costs little and too small a lot. So n
+        # is the one of the least worst-case regret over needs of NEED_FACTORS x the prediction
+        # (its time over the best layout's for that need), and the time predicted is at the middle
+        # factor. (Tried before: batches held below the collision-subset cap took the room 213 s
+        # for 0.5 % in 450 small batches; a sixteenth of the need lost on Sobolev.)
+        grid = np.unique(np.geomspace(max(pilot.batch_photons[0], 100), max(limit // 8, 200), 64).astype(int))
+        t_n = np.array([le_batch_seconds(pilot, n) for n in grid])
+        v_n = np.array([le_variance(pilot, n) for n in grid])
+
+        def batches_for(factor):
+            b = np.maximum(8, np.ceil(factor * v_n / (target**2 * grid)))
+            return 8 + 4 * np.ceil((b - 8) / 4)
+
+        costs = np.array([batches_for(f) * t_n for f in NEED_FACTORS])  # (factors, grid)
+        regret = np.max(costs / costs.min(axis=1, keepdims=True), axis=0)
+        k = int(np.argmin(regret + 1e-9 * costs[len(NEED_FACTORS) // 2] / costs.max()))
+        n_b = int(grid[k])
+        b = int(batches_for(1.0)[k])
         need = b * n_b
         batches = max(16, int(LE_LIMIT_FACTOR * b))
         batches = max(2, min(batches, limit // n_b))
         ask = batches * n_b
-        photons, sec, err = _le(pilot, need, ask, batches)
+        mid = NEED_FACTORS[len(NEED_FACTORS) // 2]
+        sec = pilot.fixed_s + float(batches_for(mid)[k]) * float(t_n[k])
+        err = math.sqrt(le_variance(pilot, n_b) / need)
         return Prediction(pilot.method, ask, need, sec, err, need <= limit, {"batches": batches})
     m_full = _whole_batches(pilot.pass_photons)
     if target is None:
@@ -314,45 +328,39 @@ def choose(pilots: dict, target: float | None, limits: dict, note: str = "") -> 
     return Choice(pick, preds[pick], preds, reason)
 
 
-class _Stamps(ForwardingControl):
-    """A progress control that time-stamps the messages it forwards (and passes cancel through)."""
+def noisy_worst_variance(variance_per_photon: np.ndarray, dof: int, seed: int) -> float:
+    """The variance per photon v at which a run's stopping rule is met at about N = v / t^2.
 
-    def __init__(self, parent):
-        super().__init__(parent)
-        self.marks: list[tuple[float, str]] = []
+    The rule asks every point (or surface mean) to have its *estimated* SE below the target; each
+    estimate has `dof` degrees of freedom (local estimation's first check: 8 batches, 7; the
+    photon map: 7 per pass), so SE_est^2 = SE^2 chi2_dof / dof, and with many points near the
+    worst the largest estimate is well above the largest true SE: a 1,600-point room needed 2x
+    the photons the worst point's own variance gave. v is the median, over draws, of
+    max_k v_k chi2_dof / dof, with v_k the pilot's values clipped at their `WORST_QUANTILE` (a
+    pilot's own most extreme estimates are mostly its noise). Only the largest 10,000 values
+    take part (the rest cannot be the maximum but by chance)."""
+    v = np.asarray(variance_per_photon, np.float64)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return 0.0
+    v = np.minimum(v, np.quantile(v, WORST_QUANTILE))
+    if v.size > 10_000:
+        v = np.partition(v, v.size - 10_000)[-10_000:]
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0xD0F]))
+    draws = rng.chisquare(max(int(dof), 1), size=(SIM_DRAWS, v.size)) / max(int(dof), 1)
+    return float(np.median(np.max(draws * v[None, :], axis=1)))
 
-    def report(self, fraction: float, message: str = "") -> None:
-        if message:
-            self.marks.append((time.perf_counter(), message))
-        self.parent.report(fraction, message)
 
-    def first(self, prefix: str) -> list[float]:
-        return [t for t, m in self.marks if m.startswith(prefix)]
-
-
-def _worst_variance(result, target_applies_to: str) -> tuple[float, float]:
-    """(worst relative SE, its SE^2 x photons) at the target's quantity; over points, the
-    `WORST_QUANTILE` of the points' relative SE, not their maximum: a pilot's maximum over
-    thousands of few-photon estimates is mostly its own noise (the office floor's pilot: 17 % at
-    one point, 3x the variance the run then needed), and a prediction that falls short costs
-    only further checks of the run (it goes on to 8x), one that overshoots costs its excess."""
+def variances_per_photon(illuminance, standard_error, photons: int, target_applies_to: str, means=None) -> np.ndarray:
+    """(relative SE)^2 x photons of every point (E floored at 1e-3 of the mean, as the methods'
+    stopping rules floor it), or of every calculation surface's mean."""
     if target_applies_to == "surface means":
-        means = result.stats.get("surface_means_lux", {})
-        rel = [m["standard_error"] / max(m["mean"], 1e-30) for m in means.values()]
-        worst = max(rel) if rel else 0.0
-    else:
-        e = result.illuminance_lux
-        floor = 1e-3 * max(float(np.mean(e)), 1e-30)
-        rel = result.standard_error_lux / np.maximum(e, floor)
-        worst = float(np.quantile(rel, WORST_QUANTILE)) if rel.size else 0.0
-    return worst, worst**2 * result.photons
-
-
-def _mean_variance(result) -> float:
-    """Mean over the points of (SE / E)^2 x photons (E floored as the methods floor it)."""
-    e = result.illuminance_lux
-    rel = result.standard_error_lux / np.maximum(e, 1e-3 * max(float(np.mean(e)), 1e-30))
-    return float(np.mean(rel**2)) * result.photons
+        m = means or {}
+        rel = [v["standard_error"] / max(v["mean"], 1e-30) for v in m.values()]
+        return np.asarray(rel, np.float64) ** 2 * photons
+    e = np.asarray(illuminance, np.float64)
+    floor = 1e-3 * max(float(np.mean(e)), 1e-30) if e.size else 1.0
+    return (np.asarray(standard_error, np.float64) / np.maximum(e, floor)) ** 2 * photons
 
 
 def _pilot_seed(seed: int, which: int) -> int:
@@ -360,15 +368,23 @@ def _pilot_seed(seed: int, which: int) -> int:
 
 
 class _Deadline(Exception):
-    """A pilot ran past its time budget (not the user's cancel)."""
+    """The photon map's first pass ran past its time budget (not the user's cancel)."""
 
 
-class _Budgeted(_Stamps):
-    """Time stamps, and the pilot stops (at the method's next progress check) after `budget_s`."""
+class _Abandon(Exception):
+    """The photon map, after its first pass, is predicted slower than local estimation."""
+
+
+class _Budgeted(ForwardingControl):
+    """A control that stops the run (at the method's next progress check) after `budget_s`, until
+    `lift()` (the photon map chosen: its run goes on as the final one)."""
 
     def __init__(self, parent, budget_s: float):
         super().__init__(parent)
         self.deadline = time.perf_counter() + budget_s
+
+    def lift(self) -> None:
+        self.deadline = math.inf
 
     def check(self) -> None:
         self.parent.check()
@@ -376,23 +392,68 @@ class _Budgeted(_Stamps):
             raise _Deadline()
 
     def report(self, fraction: float, message: str = "") -> None:
-        super().report(fraction, message)
+        self.parent.report(fraction, message)
         self.check()
 
 
-def _pilot_run(calculate_method, scene, s, method, photons, batches, seed_k, control, caster):
-    base = dataclasses.replace(
-        s, method=method, photons=photons, seed=_pilot_seed(s.seed, seed_k), target_relative_error=None,
-        time_limit_s=None, extra={"batches": batches} if method == "local_estimation" else {},
-    )  # fmt: skip
-    t0 = time.perf_counter()
-    r = calculate_method(scene, base, control, caster, t0)
-    return r, time.perf_counter() - t0, t0
+def pilot_photons(photons: int) -> int:
+    """Photons of the first pilot stage: PILOT_PHOTONS, or a tenth of a smaller photon limit."""
+    n0 = int(min(PILOT_PHOTONS, max(PILOT_BATCHES * 100, int(photons) // 10)))
+    return n0 - n0 % PILOT_BATCHES
+
+
+def _le_stage(prepared, control, photons_per_batch: int, batches: int, seed: int, **rule):
+    st = dataclasses.replace(prepared.settings, photons_per_batch=int(photons_per_batch), min_batches=min(8, batches),
+                             max_batches=int(batches), seed=int(seed), target_relative_error=None,
+                             time_limit_s=None, **rule)  # fmt: skip
+    return st, prepared.run(st, control)
+
+
+def local_estimation_pilot(prepared, s, control, threads: int) -> Pilot:
+    """Local estimation's first pilot stage on a prepared run (its fixed part already paid, and
+    shared with the final run): `PILOT_BATCHES` batches of `pilot_photons` / `PILOT_BATCHES`,
+    their variance and the time of a batch. The batch time at larger sizes is not measured yet:
+    the pilot holds the least it can be (the first size's time plus the photons' tracing), so
+    its prediction is local estimation's most optimistic one (`refine_pilot` measures it)."""
+    n0 = pilot_photons(s.photons)
+    n_a = n0 // PILOT_BATCHES
+    _, r = _le_stage(prepared, control, n_a, PILOT_BATCHES, _pilot_seed(s.seed, 0))
+    t_a = r.batch_seconds / max(r.batches, 1)
+    v_k = variances_per_photon(r.illuminance_lux, r.standard_error_lux, r.photons, s.target_applies_to,
+                               _surface_means(prepared.scene, r))  # fmt: skip
+    worst = float(np.sqrt(np.quantile(v_k, WORST_QUANTILE) / max(r.photons, 1))) if v_k.size else 0.0
+    v = noisy_worst_variance(v_k, 7, s.seed)
+    # tracing throughput, timed on its own with every thread (the small batches' own tracing
+    # times are mostly their per-call set-up: 64 us a photon on the office floor)
+    trace_s = trace_seconds_per_photon(prepared.scene, s, prepared.caster)
+    n_b = SECOND_SIZE * n_a
+    return Pilot(
+        "local_estimation", r.photons, r.seconds, 0.0, trace_s, 0.0, v, worst,
+        int(PM_HITS_PER_PASS / max(r.collisions / max(r.photons, 1), 1e-3)),
+        (n_a, n_b), (t_a, t_a + trace_s * (n_b - n_a)), 1.0,
+    ), r  # fmt: skip
+
+
+def refine_pilot(prepared, s, control, pilot: Pilot, first) -> tuple[Pilot, object, object]:
+    """Local estimation's second pilot stage: 2 batches of 16x the first size, whose time and
+    mean variance per photon (against the first stage's) give the batch law (`le_batch_seconds`,
+    `le_variance`); their seed is the one the final run takes if it keeps that batch size (they
+    are then its first two batches). Returns (the pilot, the stage's settings, its result)."""
+    n_b = pilot.batch_photons[1]
+    st_b, r2 = _le_stage(prepared, control, n_b, 2, _pilot_seed(s.seed, 2))
+    t_b = r2.batch_seconds / 2
+    # the points' mean variance per photon at both sizes (the second has 1 degree of freedom per
+    # point: only its mean over the points is used), clipped to 1/4 .. 4
+    ratio = float(np.clip(_mean_variance(r2) / max(_mean_variance(first), 1e-300), 0.25, 4.0))
+    refined = dataclasses.replace(pilot, photons=pilot.photons + r2.photons, seconds=pilot.seconds + r2.seconds,
+                                  batch_seconds=(pilot.batch_seconds[0], t_b), variance_ratio=ratio)  # fmt: skip
+    return refined, st_b, r2
 
 
 def trace_seconds_per_photon(scene, s, caster) -> float:
-    """Seconds per photon of the photon tracer on this scene (TRACE_PROBE photons, timed): the
-    least a local estimation batch grows by per photon (a floor under the measured slope)."""
+    """Seconds per photon of the photon tracer on this scene, every thread (2 x TRACE_PROBE
+    photons, timed): the least a local estimation batch grows by per photon, and a photon map
+    pass's least cost."""
     from .photon_tracer import PhotonTracer
     from .threads import resolve_threads
 
@@ -402,64 +463,71 @@ def trace_seconds_per_photon(scene, s, caster) -> float:
     return (time.perf_counter() - t0) / (2 * TRACE_PROBE)
 
 
-def pilot_photons(photons: int) -> int:
-    """Photons of the main pilots: PILOT_PHOTONS, or a tenth of a smaller photon limit."""
-    n0 = int(min(PILOT_PHOTONS, max(PILOT_BATCHES * 100, int(photons) // 10)))
-    return n0 - n0 % PILOT_BATCHES
+def _surface_means(scene, r) -> dict:
+    means = {}
+    for k, name in enumerate(scene.points.surface_names):
+        on = scene.points.surface_id == k
+        if np.any(on):
+            means[name] = {"mean": float(r.illuminance_lux[on].mean()),
+                           "standard_error": r.standard_error_of(on.astype(np.float64))}  # fmt: skip
+    return means
 
 
-def run_pilots(scene, s, control, caster, calculate_method) -> tuple[dict, str]:
-    """The pilots (see the module docstring); `calculate_method` is api._calculate.
+def _mean_variance(result) -> float:
+    """Mean over the points of (SE / E)^2 x photons (E floored as the methods floor it)."""
+    e = result.illuminance_lux
+    rel = result.standard_error_lux / np.maximum(e, 1e-3 * max(float(np.mean(e)), 1e-30))
+    return float(np.mean(rel**2)) * result.photons
 
-    Returns ({method: Pilot}, note): the photon map's pilot is dropped (note says why) when it
-    alone takes more than PM_PILOT_SHARE of local estimation's predicted run."""
-    n0 = pilot_photons(s.photons)
-    # local estimation: 12 batches (their wall time over their count times a batch), then 2
-    # batches of 8x the photons (a batch's cost at a second size)
-    stamps = _Stamps(control.stage(0.0, 0.3))
-    r, seconds, _ = _pilot_run(calculate_method, scene, s, "local_estimation", n0, PILOT_BATCHES, 0, stamps, caster)
-    # the run times its batches (their wall time, `threads` at a time, over their count is a
-    # batch's share of the wall time); the rest (set-up, visibility table) is the fixed part
-    batches = int(r.stats.get("batches", PILOT_BATCHES))
-    t_a = float(r.stats.get("batch_seconds", seconds)) / max(batches, 1)
-    fixed = max(seconds - t_a * batches, 0.0)
-    n_a = n0 // PILOT_BATCHES
-    r2, seconds2, _ = _pilot_run(
-        calculate_method, scene, s, "local_estimation", 2 * SECOND_SIZE * n_a, 2, 2, control.stage(0.3, 0.5), caster
-    )
-    t_b = float(r2.stats.get("batch_seconds", max(seconds2 - fixed, 0.0))) / 2
-    worst, v = _worst_variance(r, s.target_applies_to)
-    # the mean over points of the relative variance per photon, at both sizes (the second has
-    # 1 degree of freedom per point: only its mean over the points is used), clipped to 1/4 .. 4
-    ratio = float(np.clip(_mean_variance(r2) / max(_mean_variance(r), 1e-300), 0.25, 4.0))
-    trace_s = trace_seconds_per_photon(scene, s, caster)
-    pilots = {"local_estimation": Pilot(
-        "local_estimation", r.photons, seconds + seconds2, fixed, trace_s, 0.0, v, worst, 0,
-        (n_a, SECOND_SIZE * n_a), (t_a, t_b), ratio,
-    )}  # fmt: skip
-    # the photon map, within a budget: PM_PILOT_SHARE of local estimation's predicted run
-    limit = int(min(int(s.photons), MAX_PHOTONS_LE))
-    t_le = predict(pilots["local_estimation"], s.target_relative_error, limit).seconds
-    budget = max(PM_PILOT_SHARE * t_le, PM_PILOT_MIN_S)
-    stamps = _Budgeted(control.stage(0.5, 1.0), budget)
-    try:
-        r, seconds, t0 = _pilot_run(calculate_method, scene, s, "photon_map", n0, 0, 1, stamps, caster)
-    except _Deadline:
-        return pilots, (
-            f"the photon map's pilot alone ran past {budget:.3g} s ({100 * PM_PILOT_SHARE:.0f} % of local "
-            f"estimation's predicted {t_le:.3g} s) and was stopped"
-        )
-    start = stamps.first("photon passes")
-    t_pass = t0 + seconds - (start[0] if start else t0)
-    times = r.stats.get("times_s", {})
-    photon_part = min(float(times.get("trace", 0.0)) + float(times.get("maps", 0.0)), t_pass)
-    hpp = float(r.stats.get("hits_per_photon", 1.0))
-    worst, v = _worst_variance(r, s.target_applies_to)
-    pilots["photon_map"] = Pilot(
-        "photon_map", r.photons, seconds, max(seconds - t_pass, 0.0), photon_part / max(r.photons, 1),
-        max(t_pass - photon_part, 0.0), v, worst, int(PM_HITS_PER_PASS / max(hpp, 1e-3)),
-    )  # fmt: skip
-    return pilots, ""
+
+def le_plan(pilot: Pilot, target: float | None, limit: int, reuse_photons: int, reuse_batches: int) -> Prediction:
+    """Local estimation's final run after the pilots (their fixed part paid: `pilot.fixed_s` 0):
+    `predict`'s layout, or batches of the second pilot size where its `reuse_batches` batches,
+    already done, make that faster (they are then the run's first batches)."""
+    best = predict(pilot, target, limit)
+    if target is None or reuse_batches <= 0:
+        return best
+    n = int(reuse_photons)
+
+    def batches_for(factor):
+        b = max(8, int(math.ceil(factor * le_variance(pilot, n) / (target**2 * n))))
+        return 8 + 4 * int(math.ceil((b - 8) / 4))
+
+    b = batches_for(1.0)
+    # compared as `predict` times its layouts: at the middle need factor (the done batches saved)
+    sec = (batches_for(NEED_FACTORS[len(NEED_FACTORS) // 2]) - reuse_batches) * le_batch_seconds(pilot, n)
+    if sec >= best.seconds or b * n > limit:
+        return best
+    batches = max(2, min(max(16, int(LE_LIMIT_FACTOR * b)), limit // n))
+    return Prediction(pilot.method, batches * n, b * n, sec, math.sqrt(le_variance(pilot, n) / (b * n)), True,
+                      {"batches": batches, "reuse": True})  # fmt: skip
+
+
+def pm_plan(info: dict, target: float | None, limit: int, seed: int) -> Prediction:
+    """The photon map's run after its first pass (`info`: the run's checkpoint), predicted: the
+    passes the PPPM law needs (pass p's variance v / (m s_p^2)), v from the pass's points, and the seconds
+    of the passes still to come, each as long as the first (later ones are faster: no set-up)."""
+    m, done = int(info["photons_per_pass"]), int(info["passes"])
+    t_pass = float(info["passes_s"]) / max(done, 1)
+    # v: (SE / E)^2 x m after the first pass (the decision is taken there: done = 1)
+    v_k = variances_per_photon(info["illuminance_lux"], info["standard_error_lux"], m,
+                               info.get("target_applies_to", "points"),
+                               {k: {"mean": a, "standard_error": e} for k, (a, e) in info["surface_means_lux"].items()})  # fmt: skip
+    max_passes = max(1, min(int(info["max_passes"]), limit // max(m, 1)))
+    sums = _radius_variance_sum(max_passes)
+    p = np.arange(1, max_passes + 1)
+    passes = max_passes
+    # the run's own SE has 7 degrees of freedom a pass (many, by its end): its stopping rule adds
+    # little noise, while the first pass's 7 make its worst points' values high already, so
+    # v is their WORST_QUANTILE without `noisy_worst_variance`'s draws (a conservative choice)
+    v = float(np.quantile(v_k, WORST_QUANTILE)) if v_k.size else 0.0
+    if target is not None:
+        ok = np.flatnonzero(v / m * sums / p**2 <= target**2)
+        passes = int(p[ok[0]]) if ok.size else max_passes
+    err = math.sqrt(v / m * sums[passes - 1] / passes**2)
+    sec = max(passes - done, 0) * t_pass
+    reaches = target is None or err <= target * (1 + 1e-9)
+    return Prediction("photon_map", passes * m, passes * m, sec, err, reaches, {"photons_per_pass": m})
 
 
 def _plain(v):
@@ -471,9 +539,20 @@ def _plain(v):
     return v
 
 
-def calculate_automatic(scene, s, control, caster, start, calculate_method):
-    """The API's method "automatic": pilots, the choice, the final run (see the module docstring)."""
-    from .api import MAX_PHOTONS, MIN_PHOTONS, CalculationResult
+def calculate_automatic(scene, s, control, caster, start, calculate_method=None):
+    """The API's method "automatic" (see the module docstring): local estimation's pilot on a
+    prepared run, the photon map's first pass as its pilot, then the final run of the one
+    predicted to finish first, going on from what its pilot did."""
+    from . import photon_map as pm_module
+    from .api import (
+        MAX_PHOTONS,
+        MIN_PHOTONS,
+        CalculationSettings,
+        local_estimation_result,
+        local_estimation_settings,
+    )
+    from .local_estimation import PreparedLocalEstimation
+    from .threads import resolve_threads
 
     if s.extra:
         raise SceneError(
@@ -483,41 +562,152 @@ def calculate_automatic(scene, s, control, caster, start, calculate_method):
     if int(s.photons) < 10 * MIN_PHOTONS:
         raise SceneError(f"the automatic method needs a photon limit of at least {10 * MIN_PHOTONS:,} (its pilots)")
     t0 = time.perf_counter()
-    pilots, note = run_pilots(scene, s, control.stage(0.0, 0.15), caster, calculate_method)
-    pilot_s = time.perf_counter() - t0
-    limits = {m: int(min(int(s.photons), MAX_PHOTONS[m])) for m in METHODS}
+    threads = resolve_threads(s.threads)
     target = s.target_relative_error
-    choice = choose(pilots, target, limits, note)
-    pred = choice.prediction
-    # a time limit covers the whole run: the final run has what the pilots left of it
-    left = None if s.time_limit_s is None else max(float(s.time_limit_s) - (time.perf_counter() - start), 0.0)
-    final = dataclasses.replace(
-        s, method=choice.method, photons=int(pred.photons_limit), extra=dict(pred.extra), time_limit_s=left
-    )
-    t1 = time.perf_counter()
-    r = calculate_method(scene, final, control.stage(0.15, 1.0), caster, t1)
-    final_s = time.perf_counter() - t1
+    limits = {m: int(min(int(s.photons), MAX_PHOTONS[m])) for m in METHODS}
+    le_api = dataclasses.replace(s, method="local_estimation", photons=pilot_photons(s.photons),
+                                 extra={"batches": PILOT_BATCHES}, target_relative_error=None, time_limit_s=None)  # fmt: skip
+    with PreparedLocalEstimation(scene, local_estimation_settings(le_api), control.stage(0.0, 0.05), caster) as prep:
+        le_pilot, first = local_estimation_pilot(prep, s, control.stage(0.0, 0.1), threads)
+        # local estimation at its most optimistic (a batch's time grows by its tracing alone):
+        # the photon map must beat that to be chosen
+        le_pred = predict(le_pilot, target, limits["local_estimation"])
+        pilots = {"local_estimation": le_pilot}
+        preds = {"local_estimation": le_pred}
+        # the photon map's first pass is its pilot, and the start of its final run
+        lower = le_pilot.pass_photons * le_pilot.per_photon_s  # it traces at least a pass of photons
+        budget = PM_PILOT_SHARE * le_pred.seconds
+        pm_result, note, pm_pilot_s = None, "", 0.0
+        if lower > budget:
+            note = (f"the photon map was not tried: its first pass alone (tracing {le_pilot.pass_photons:,} photons, "
+                    f"at least {lower:.2g} s) would take more than {100 * PM_PILOT_SHARE:.0f} % of local estimation's "
+                    f"predicted {le_pred.seconds:.3g} s at best")  # fmt: skip
+        else:
+            left = None if s.time_limit_s is None else max(float(s.time_limit_s) - (time.perf_counter() - start), 0.0)
+            pm_api = CalculationSettings(
+                method="photon_map", photons=limits["photon_map"], seed=s.seed, target_relative_error=target,
+                target_applies_to=s.target_applies_to, time_limit_s=left, split_factor=s.split_factor,
+                threads=s.threads, extra={"min_passes": 1},
+            )  # fmt: skip
+            guard = _Budgeted(control.stage(0.1, 1.0), budget)
+            pm_t0 = time.perf_counter()
+
+            def decide(info):
+                nonlocal pm_pilot_s
+                if "photon_map" in preds:  # decided at the first pass
+                    return
+                pm_pilot_s = time.perf_counter() - pm_t0
+                info = dict(info, target_applies_to=s.target_applies_to)
+                pred = pm_plan(info, target, limits["photon_map"], s.seed)
+                pilots["photon_map"] = {"first_pass_s": round(float(info["passes_s"]), 3),
+                                        "setup_s": round(float(info["setup_s"]), 3),
+                                        "photons_per_pass": int(info["photons_per_pass"])}  # fmt: skip
+                preds["photon_map"] = pred
+                if _pm_wins(le_pred, pred, target):
+                    guard.lift()
+                    return
+                raise _Abandon()
+
+            try:
+                pm_result = pm_module.calculate(scene, pm_api, guard, caster=caster, direct_lux=prep.direct_lux(),
+                                                checkpoint=decide)  # fmt: skip
+            except _Deadline:
+                pm_pilot_s = time.perf_counter() - pm_t0
+                note = (f"the photon map's first pass ran past {budget:.3g} s ({100 * PM_PILOT_SHARE:.0f} % of local "
+                        f"estimation's predicted {le_pred.seconds:.3g} s at best) and was stopped")  # fmt: skip
+            except _Abandon:
+                pass
+            pm_s = time.perf_counter() - pm_t0
+        if pm_result is None:  # local estimation: its batch law measured at a second size, its layout
+            le_pilot, st_b, r_b = refine_pilot(prep, s, control.stage(0.1, 0.15), le_pilot, first)
+            pilots["local_estimation"] = le_pilot
+            le_pred = le_plan(le_pilot, target, limits["local_estimation"], st_b.photons_per_batch, r_b.batches)
+            preds["local_estimation"] = le_pred
+        choice_s = (time.perf_counter() - t0) if pm_result is None else (pm_t0 - t0 + pm_pilot_s)
+        if pm_result is not None:
+            method, r = "photon_map", pm_result
+            pm_pred = preds.get("photon_map")
+            if pm_pred is None:  # its first pass already met the target (or the photon limit)
+                reason = (f"the photon map's first pass ({pm_s:.3g} s) already reached the target; local estimation "
+                          f"was predicted to need {le_pred.seconds:.3g} s more")  # fmt: skip
+            else:
+                reason = _reason("photon_map", le_pred, pm_pred, target)
+            final_s = time.perf_counter() - pm_t0
+        else:
+            method = "local_estimation"
+            reason = _reason("local_estimation", le_pred, preds.get("photon_map"), target)
+            reason = f"{note}; {reason}" if note else reason
+            left = None if s.time_limit_s is None else max(float(s.time_limit_s) - (time.perf_counter() - start), 0.0)
+            final_api = dataclasses.replace(s, method=method, photons=int(le_pred.photons_limit),
+                                            extra={"batches": int(le_pred.extra.get("batches", 16))},
+                                            time_limit_s=left)  # fmt: skip
+            # batches of the chosen size with the target (the second pilot's, going on from its two)
+            reuse = bool(le_pred.extra.get("reuse"))
+            rule = {"min_batches": 8, "max_batches": int(le_pred.extra.get("batches", 16)),
+                    "target_relative_error": target, "target_applies_to": s.target_applies_to, "time_limit_s": left}  # fmt: skip
+            stage = dataclasses.replace(st_b, **rule) if reuse else dataclasses.replace(
+                prep.settings, photons_per_batch=int(le_pred.photons_limit) // rule["max_batches"], seed=s.seed,
+                **rule)  # fmt: skip
+            t1 = time.perf_counter()
+            le_r = prep.run(stage, control.stage(0.15, 1.0), t1, r_b.batch_values if reuse else None)
+            r = local_estimation_result(scene, dataclasses.replace(final_api, seed=s.seed), le_r, t1)
+            final_s = time.perf_counter() - t1
     stats = dict(r.stats)
+    chosen_pred = preds.get(method)
     stats["automatic"] = {
-        "chosen": choice.method,
-        "reason": choice.reason,
+        "chosen": method,
+        "reason": reason,
         "target_relative_error": target,
         "target_applies_to": s.target_applies_to,
-        "pilot_seconds": round(pilot_s, 3),
+        "pilot_seconds": round(choice_s, 3),
         "final_seconds": round(final_s, 3),
-        "pilots": {m: {k: _plain(v) for k, v in dataclasses.asdict(p).items()} for m, p in pilots.items()},
-        "predictions": {m: dataclasses.asdict(p) for m, p in choice.predictions.items()},
+        "pilots": {m: ({k: _plain(v) for k, v in dataclasses.asdict(p).items()} if isinstance(p, Pilot) else p)
+                   for m, p in pilots.items()},
+        "predictions": {m: dataclasses.asdict(p) for m, p in preds.items()},
     }  # fmt: skip
     if target is not None and r.stop_reason != "target error reached":
         stats.setdefault("warnings", [])
+        needed = chosen_pred.photons_needed if chosen_pred is not None else r.photons
         stats["warnings"] = list(stats["warnings"]) + [
-            f"automatic: {_NAME[choice.method]} stopped at {r.photons:,} photons ({r.stop_reason}) "
-            f"before its standard error reached {100 * target:.3g} % (predicted {pred.photons_needed:,} photons)"
+            f"automatic: {_NAME[method]} stopped at {r.photons:,} photons ({r.stop_reason}) "
+            f"before its standard error reached {100 * target:.3g} % (predicted {needed:,} photons)"
         ]
+    return _api_result(r, s, start, stats)
+
+
+def _api_result(r, s, start, stats):
+    from .api import CalculationResult
+
     return CalculationResult(
         r.illuminance_lux, r.direct_lux, r.standard_error_lux, r.method, r.photons, s.seed,
         time.perf_counter() - start, r.stop_reason, stats,
     )  # fmt: skip
 
 
-__all__ = ["Choice", "Pilot", "Prediction", "calculate_automatic", "choose", "predict", "run_pilots"]
+def _pm_wins(le: Prediction, pm: Prediction, target: float | None) -> bool:
+    """The photon map goes on when predicted to finish first by more than TIE_MARGIN (remaining
+    seconds: what both pilots cost is spent either way); without a target, by accuracy per second
+    at the photon budget."""
+    if target is None:
+        eff = {k: 1.0 / max(p.relative_error**2 * max(p.seconds, 1e-9), 1e-300) for k, p in (("le", le), ("pm", pm))}
+        return eff["pm"] > (1.0 + TIE_MARGIN) * eff["le"]
+    if le.reaches_target != pm.reaches_target:
+        return pm.reaches_target
+    return pm.seconds * (1.0 + TIE_MARGIN) < le.seconds
+
+
+def _reason(method: str, le: Prediction, pm: Prediction | None, target: float | None) -> str:
+    what = f"{100 * target:.3g} %" if target is not None else "its error at the photon budget"
+    le_txt = f"local estimation {le.seconds:.3g} s more ({le.photons_needed:,} photons)"
+    if pm is None:
+        return f"local estimation is predicted to reach {what} in {le.seconds:.3g} s ({le.photons_needed:,} photons)"
+    pm_txt = f"the photon map {pm.seconds:.3g} s more ({pm.photons_needed:,} photons)"
+    if method == "photon_map":
+        return f"after its first pass, the photon map is predicted to reach {what} first: {pm_txt}, against {le_txt}"
+    if target is not None and le.reaches_target and pm.seconds < le.seconds:
+        return (f"both reach {what} in about the same time ({pm_txt}, {le_txt}, within {100 * TIE_MARGIN:.0f} %): "
+                "local estimation is kept (no kernel bias)")  # fmt: skip
+    return f"after the photon map's first pass, local estimation is predicted to reach {what} first: {le_txt}, against {pm_txt}"
+
+
+__all__ = ["Choice", "Pilot", "Prediction", "calculate_automatic", "choose", "le_plan", "noisy_worst_variance", "pm_plan", "predict"]

@@ -44,6 +44,7 @@ and a target relative error can stop the run early.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import threading
 import time
 import uuid
@@ -149,6 +150,11 @@ class LocalEstimationResult:
     #: wall seconds of the batches (from their start to the last one's result; the set-up before
     #: them is the rest of `seconds`): the method "automatic" times a batch by it
     batch_seconds: float = 0.0
+    #: {index: what each batch returned} (a later stage of a prepared run can go on from them)
+    batch_values: dict | None = None
+    #: wall seconds the batches spent tracing photons (summed over batches), and their collisions
+    trace_seconds: float = 0.0
+    collisions: int = 0
 
     def standard_error_of(self, weights: np.ndarray) -> float:
         """Standard error (lux) of a weighted average of the points (e.g. an area average)."""
@@ -628,11 +634,14 @@ class _BatchJob:
         tracer.threads = threads
         return _BatchState(caster, tracer, estimators)
 
-    def run(self, state: _BatchState, b: int) -> tuple[np.ndarray, int, int]:
-        """Batch b: its own photons and estimates; returns ((P,) reflected lux, pairs, shadow rays)."""
+    def run(self, state: _BatchState, b: int) -> tuple[np.ndarray, int, int, float, int]:
+        """Batch b: its own photons and estimates; returns ((P,) reflected lux, pairs, shadow rays,
+        the wall seconds of its photon tracing, its collisions)."""
         s, scene = self.base.settings, self.base.scene
         stream = np.random.SeedSequence(s.seed, spawn_key=(b,))
+        t0 = time.perf_counter()
         col = state.tracer.trace(scene.luminaires, s.photons_per_batch, seed=int(stream.generate_state(1)[0]))
+        trace_s, hits = time.perf_counter() - t0, col.count
         # the collisions as Lambertian emitters (diffuse reflection, and diffuse transmission
         # on the far side), re-emitted flux / pi, lm
         y, ny, a, _, _ = diffuse_emitters(col)
@@ -656,7 +665,15 @@ class _BatchJob:
                 estimate[g] += estimator.glossy_arrays(*glossy, sub.spawn(1)[0])
             pairs += estimator.pairs
             rays += estimator.rays
-        return estimate, pairs, rays
+        return estimate, pairs, rays, trace_s, hits
+
+    def with_settings(self, settings: LocalEstimationSettings) -> "_BatchJob":
+        """The same prepared job (tables, groups) for other batch sizes, seeds or stopping rules:
+        its batches are then those of `settings` (the automatic method's stages)."""
+        if settings == self.base.settings:
+            return self
+        base = _SceneBase(uuid.uuid4().hex, self.base.scene, settings)
+        return _BatchJob(uuid.uuid4().hex, base, self.eps, self.radius, self.groups, self.planes, self.tables)
 
 
 def local_estimation(
@@ -673,6 +690,12 @@ def local_estimation(
     backend's session (`solver.backends`; tests: the ray backend's `kill_once`)."""
     s = settings or LocalEstimationSettings()
     control = control_or_default(control)
+    start = time.perf_counter()
+    with PreparedLocalEstimation(scene, s, control, caster, session_options) as prepared:
+        return prepared.run(s, control, start)
+
+
+def _validate(s: LocalEstimationSettings) -> None:
     if s.photons_per_batch <= 0 or s.max_batches <= 0:
         raise SceneError("photons per batch and batch count must be positive")
     if s.target_applies_to not in TARGET_MODES:
@@ -681,73 +704,122 @@ def local_estimation(
         raise SceneError(f"unknown backend {s.backend!r}; choose one of {', '.join(BACKENDS)}")
     if s.photons_per_batch * s.max_batches > 2_000_000_000:
         raise SceneError(f"{s.photons_per_batch * s.max_batches:.3g} photons is beyond any sensible run")
-    start = time.perf_counter()
-    threads = resolve_threads(s.threads)
-    # The backend first (its workers start, get the scene and build their ray casters while
-    # this process computes direct light and the visibility tables), closed whatever happens.
-    base = _SceneBase(uuid.uuid4().hex, scene, s)
-    session = open_session(s.backend, threads, s.address, **(session_options or {}))
-    try:
-        session.warm(base)
-        return _local_estimation(scene, s, control, caster, session, base, start, threads)
-    finally:
-        session.close()
 
 
-def _local_estimation(scene: Scene, s: LocalEstimationSettings, control, caster, session, base: _SceneBase,
-                      start: float, threads: int) -> LocalEstimationResult:
-    if caster is None or caster.triangle_count != scene.surfaces.count:
-        caster = RayCaster(scene.surfaces.triangles_m, threads=threads)
-    pts = scene.points
-    mfp = mean_free_path_m(scene)
-    eps = s.epsilon_m if s.epsilon_m is not None else 0.005 * mfp
-    eps = max(eps, 10.0 * caster.epsilon_m)
-    tracer = PhotonTracer(scene.surfaces, caster, threads=threads, weight_floor=s.weight_floor, qmc_bounces=s.qmc_bounces)
-    optics = scene.surfaces.optics
-    radius = s.exhaustive_radius_m if s.exhaustive_radius_m is not None else 0.2 * mfp
-    radius = max(radius, 2 * s.near_factor * eps)
-    # one estimator per calculation surface: each filters the collisions its plane cannot see
-    groups = [np.flatnonzero(pts.surface_id == k) for k in np.unique(pts.surface_id)]
-    _check_grey_paths(scene)
-    planes = mirror_planes(scene.surfaces.triangles_m, scene.surfaces.normals(), optics)
-    # plane mirrors: the images of the points see the collisions by way of the mirror
-    if len(planes) > MAX_MIRROR_PLANES:
-        raise SceneError(
-            f"{len(planes)} mirror or glass planes (curved mirrors or glass?): local estimation follows plane "
-            f"mirrors by their images, at most {MAX_MIRROR_PLANES} (each costs a full estimate); use the photon "
-            "map method, or give curved shiny surfaces a rough (glossy) or diffuse material"
+#: the settings a prepared run's stages may change (the rest shapes its tables and estimators)
+STAGE_FIELDS = ("photons_per_batch", "min_batches", "max_batches", "target_relative_error", "target_applies_to",
+                "time_limit_s", "seed")  # fmt: skip
+
+
+class PreparedLocalEstimation:
+    """A local estimation's fixed part, done once: the backend's workers, the ray caster, the
+    estimators with their visibility tables, and the exact direct light (on a thread of its
+    own). Its batches then run in stages, each with its own batch size, seed and stopping rule
+    (`STAGE_FIELDS`): `local_estimation` runs one; the automatic method runs its pilots and its
+    final run on one prepared run, so the fixed part is paid once. A context manager: closing it
+    stops the workers and waits for the direct light's thread."""
+
+    def __init__(self, scene: Scene, s: LocalEstimationSettings, control, caster: RayCaster | None = None,
+                 session_options: dict | None = None):  # fmt: skip
+        _validate(s)
+        self.settings = s
+        threads = resolve_threads(s.threads)
+        # The backend first (its workers start, get the scene and build their ray casters while
+        # this process computes direct light and the visibility tables), closed whatever happens.
+        base = _SceneBase(uuid.uuid4().hex, scene, s)
+        self.session = open_session(s.backend, threads, s.address, **(session_options or {}))
+        self.direct_job = None
+        try:
+            self.session.warm(base)
+            self._prepare(scene, s, control, caster, base, threads)
+        except BaseException:
+            self.close()
+            raise
+
+    def _prepare(self, scene: Scene, s: LocalEstimationSettings, control, caster, base: _SceneBase, threads: int):
+        if caster is None or caster.triangle_count != scene.surfaces.count:
+            caster = RayCaster(scene.surfaces.triangles_m, threads=threads)
+        pts = scene.points
+        mfp = mean_free_path_m(scene)
+        eps = s.epsilon_m if s.epsilon_m is not None else 0.005 * mfp
+        eps = max(eps, 10.0 * caster.epsilon_m)
+        tracer = PhotonTracer(
+            scene.surfaces, caster, threads=threads, weight_floor=s.weight_floor, qmc_bounces=s.qmc_bounces
         )
-    cull = s.visibility_cull and not planes and not has_panes(optics)
-    if cull:  # spatially compact point blocks (results go back through g)
-        groups = [g[morton_order(pts.positions_m[g])] for g in groups]
-    estimators = _make_estimators(caster, scene, s, eps, radius, groups, planes)
-    if cull:
-        _attach_visibility(estimators, tracer, scene, s, mfp)
-    # Every batch is a function of the job and its index alone (its photons, its random streams):
-    # whichever backend, worker or thread computes it, and in whatever order, it is the same.
-    job = _BatchJob(uuid.uuid4().hex, base, eps, radius, groups, planes, [e.cull for _, e in estimators])
-    session.start(job, job.local_state(caster, tracer, estimators, 1 if threads > 1 else threads))
-    # Direct light (exact; needed only for the target error and the result) on a thread of its
-    # own while the batches run: it then costs no wall time of its own when cores are free.
-    # Its progress is not shown (the batches' is), a cancel still reaches it.
-    # (With one thread it runs first, here: a 1-thread run uses one thread.)
-    direct_thread = ThreadPoolExecutor(1, thread_name_prefix="lucerna-direct")
-    direct_job = direct_thread.submit(
-        direct_illuminance_at, caster, pts.positions_m, pts.normals, scene.luminaires, s.split_factor,
-        control=_CancelOnly(control), surfaces=scene.surfaces,
-    )
-    direct_thread.shutdown(wait=threads <= 1)
-    try:
-        return _batch_rounds(s, control, session, estimators, direct_job, start)
-    finally:
-        direct_job.cancel()
-        if not direct_job.cancelled():
-            direct_job.exception()  # waits: the caster outlives no thread using it
+        optics = scene.surfaces.optics
+        radius = s.exhaustive_radius_m if s.exhaustive_radius_m is not None else 0.2 * mfp
+        radius = max(radius, 2 * s.near_factor * eps)
+        # one estimator per calculation surface: each filters the collisions its plane cannot see
+        groups = [np.flatnonzero(pts.surface_id == k) for k in np.unique(pts.surface_id)]
+        _check_grey_paths(scene)
+        planes = mirror_planes(scene.surfaces.triangles_m, scene.surfaces.normals(), optics)
+        # plane mirrors: the images of the points see the collisions by way of the mirror
+        if len(planes) > MAX_MIRROR_PLANES:
+            raise SceneError(
+                f"{len(planes)} mirror or glass planes (curved mirrors or glass?): local estimation follows plane "
+                f"mirrors by their images, at most {MAX_MIRROR_PLANES} (each costs a full estimate); use the photon "
+                "map method, or give curved shiny surfaces a rough (glossy) or diffuse material"
+            )
+        cull = s.visibility_cull and not planes and not has_panes(optics)
+        if cull:  # spatially compact point blocks (results go back through g)
+            groups = [g[morton_order(pts.positions_m[g])] for g in groups]
+        estimators = _make_estimators(caster, scene, s, eps, radius, groups, planes)
+        if cull:
+            _attach_visibility(estimators, tracer, scene, s, mfp)
+        # Every batch is a function of the job and its index alone (its photons, its random streams):
+        # whichever backend, worker or thread computes it, and in whatever order, it is the same.
+        self.job = _BatchJob(uuid.uuid4().hex, base, eps, radius, groups, planes, [e.cull for _, e in estimators])
+        self.local = self.job.local_state(caster, tracer, estimators, 1 if threads > 1 else threads)
+        self.estimators, self.caster, self.scene = estimators, caster, scene
+        # Direct light (exact; needed only for the target error and the result) on a thread of its
+        # own while the batches run: it then costs no wall time of its own when cores are free.
+        # Its progress is not shown (the batches' is), a cancel still reaches it.
+        # (With one thread it runs first, here: a 1-thread run uses one thread.)
+        direct_thread = ThreadPoolExecutor(1, thread_name_prefix="lucerna-direct")
+        self.direct_job = direct_thread.submit(
+            direct_illuminance_at, caster, pts.positions_m, pts.normals, scene.luminaires, s.split_factor,
+            control=_CancelOnly(control), surfaces=scene.surfaces,
+        )
+        direct_thread.shutdown(wait=threads <= 1)
+
+    def direct_lux(self) -> np.ndarray:
+        """(P,) the exact direct light at the points, lux (waits for its thread)."""
+        return self.direct_job.result().illuminance_lux
+
+    def run(self, stage: LocalEstimationSettings, control, start: float | None = None,
+            known: dict | None = None) -> LocalEstimationResult:  # fmt: skip
+        """Batches of `stage` (the prepared settings with other `STAGE_FIELDS`) until its stopping
+        rule. `known`: {index: batch value} of this very stage computed before (a stage run again
+        with a higher batch limit goes on from them). `start`: the clock its time limit counts from."""
+        _validate(stage)
+        changed = {f.name for f in dataclasses.fields(stage) if getattr(stage, f.name) != getattr(self.settings, f.name)}
+        if changed - set(STAGE_FIELDS):
+            raise ValueError(f"a stage may change only {', '.join(STAGE_FIELDS)}, not {', '.join(sorted(changed))}")
+        job = self.job.with_settings(stage)
+        self.session.start(job, self.local)
+        start = time.perf_counter() if start is None else start
+        return _batch_rounds(stage, control, self.session, self.estimators, self.direct_job, start, known)
+
+    def close(self) -> None:
+        try:
+            if self.direct_job is not None:
+                self.direct_job.cancel()
+                if not self.direct_job.cancelled():
+                    self.direct_job.exception()  # waits: the caster outlives no thread using it
+        finally:
+            self.session.close()
+
+    def __enter__(self) -> "PreparedLocalEstimation":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
-def _batch_rounds(s: LocalEstimationSettings, control, session, estimators, direct_job, start: float):
+def _batch_rounds(s: LocalEstimationSettings, control, session, estimators, direct_job, start: float,
+                  known: dict | None = None):  # fmt: skip
     batches_start = time.perf_counter()
-    results: dict[int, np.ndarray] = {}
+    values: dict[int, tuple] = dict(known or {})
     batch_pairs = batch_rays = 0
     batches: list[np.ndarray] = []
     reason = "batch limit"
@@ -761,14 +833,13 @@ def _batch_rounds(s: LocalEstimationSettings, control, session, estimators, dire
             size = s.max_batches - b
         else:
             size = s.min_batches if b == 0 else min(s.max_batches - b, max(1, s.min_batches // 2))
-        for k, (estimate, pairs, rays) in session.results(range(b, b + size)):
-            results[k] = estimate
-            batch_pairs += pairs
-            batch_rays += rays
-            stage.report(len(results) / s.max_batches,
-                         f"local estimations: {len(results) * s.photons_per_batch:,} photons")
+        todo = [k for k in range(b, b + size) if k not in values]
+        for k, value in session.results(todo):
+            values[k] = value
+            stage.report(len(values) / s.max_batches,
+                         f"local estimations: {len(values) * s.photons_per_batch:,} photons")
         b += size
-        batches = [results[k] for k in range(b)]
+        batches = [values[k][0] for k in range(b)]
         if len(batches) >= s.min_batches:
             est = np.mean(batches, axis=0)
             se = np.std(batches, axis=0, ddof=1) / np.sqrt(len(batches))
@@ -790,6 +861,9 @@ def _batch_rounds(s: LocalEstimationSettings, control, session, estimators, dire
             if s.time_limit_s is not None and time.perf_counter() - start > s.time_limit_s:
                 reason = "time limit"
                 break
+    used = [values[k] for k in range(b)]
+    batch_pairs = sum(v[1] for v in used)
+    batch_rays = sum(v[2] for v in used)
     direct = direct_job.result().illuminance_lux
     stack = np.array(batches)
     reflected = stack.mean(axis=0)
@@ -807,6 +881,9 @@ def _batch_rounds(s: LocalEstimationSettings, control, session, estimators, dire
         seconds=time.perf_counter() - start,
         batch_reflected_lux=stack,
         batch_seconds=time.perf_counter() - batches_start,
+        batch_values={k: values[k] for k in range(b)},
+        trace_seconds=float(sum(v[3] for v in used)),
+        collisions=int(sum(v[4] for v in used)),
     )
 
 

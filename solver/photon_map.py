@@ -545,11 +545,15 @@ class _Gather:
 
 
 def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=None, averages=None,
-           surface_averages=None, caster: RayCaster | None = None):  # fmt: skip
+           surface_averages=None, caster: RayCaster | None = None, direct_lux=None, checkpoint=None):  # fmt: skip
     """The progressive loop shared by `photon_map` and `surface_illuminance`.
 
     `averages` / `surface_averages`: {name: weights over the calculation points / the surface
     points}; their weighted means get their own standard errors (not the points' combined).
+    `direct_lux`: the exact direct light at the points, computed before (the automatic method's
+    local estimation pilot did), else computed here. `checkpoint(info)`: called after every pass
+    that does not end the run, with what the run has measured (the automatic method decides
+    there whether to go on; it raises to stop the run).
     """
     start = time.perf_counter()
     run = _Run(scene, s, control, caster)
@@ -573,6 +577,9 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
                 sites["points"] = _Site(
                     pts.positions_m[sel], pts.normals[sel], np.full(sel.size, -1), s.photons_per_kernel_points
                 )
+            g = _Gather(run, control)
+        elif direct_lux is not None:
+            direct_x = np.asarray(direct_lux, np.float64).reshape(n_pts)
             g = _Gather(run, control)
         else:  # independent stages (the cache has a random stream of its own): at once
             direct_x, g = together(
@@ -612,6 +619,7 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
     reason = "photon limit"
     passes = 0
     stage = control.stage(0.1, 1.0)
+    passes_start = time.perf_counter()
     for p in range(max_passes):
         sub = stage.stage(p / max_passes, (p + 1) / max_passes)
         t = _clock()
@@ -687,6 +695,14 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
         if s.time_limit_s is not None and time.perf_counter() - start > s.time_limit_s:
             reason = "time limit"
             break
+        if checkpoint is not None and passes < max_passes and gather:
+            est, se = _finish_gather(acc, passes, g, s)[0::3]
+            checkpoint({
+                "passes": passes, "photons_per_pass": m, "max_passes": max_passes,
+                "setup_s": passes_start - start, "passes_s": time.perf_counter() - passes_start,
+                "illuminance_lux": est, "standard_error_lux": se,
+                "surface_means_lux": _averages(acc, passes, g, s, avg_w), "times_s": dict(run.times),
+            })  # fmt: skip
     stats.update(
         photons_per_pass=m, passes=passes, final_radius_factor=round(float(factors[passes - 1]), 4),
         times_s={k: round(v, 3) for k, v in run.times.items()},
@@ -753,6 +769,8 @@ def photon_map(
     surface_points: tuple | None = None,
     surface_averages: dict[str, np.ndarray] | None = None,
     caster: RayCaster | None = None,
+    direct_lux: np.ndarray | None = None,
+    checkpoint=None,
 ) -> PhotonMapResult:
     """Illuminance at the scene's calculation points by progressive photon maps with final gathering.
 
@@ -761,7 +779,8 @@ def photon_map(
     `surface_points` = (positions, normals[, triangles]): values on the scene's surfaces from
     the same passes (see `surface_illuminance`; direct light from the map, or exact in the
     indirect variant) in `result.surface`, with `surface_averages` over them. `caster`: a
-    RayCaster of the scene's surfaces to reuse (else one is built).
+    RayCaster of the scene's surfaces to reuse (else one is built). `direct_lux`, `checkpoint`:
+    see `_solve` (the automatic method's).
     """
     s = (settings or PhotonMapSettings()).validated()
     control = control_or_default(control)
@@ -783,7 +802,7 @@ def photon_map(
         surface = prepared.site_args(mode)
         surface_averages = prepared.weights(surface_averages)
     out = _solve(scene, s, control, gather=True, surface=surface, averages=averages,
-                 surface_averages=surface_averages, caster=caster)  # fmt: skip
+                 surface_averages=surface_averages, caster=caster, direct_lux=direct_lux, checkpoint=checkpoint)  # fmt: skip
     total, refl, dirmap, se = out["gather"]
     seconds = time.perf_counter() - out["start"]
     return PhotonMapResult(
@@ -913,13 +932,15 @@ def settings_from(settings) -> PhotonMapSettings:
     )
 
 
-def calculate(scene: Scene, settings, control: RunControl | None = None, caster: RayCaster | None = None):
-    """The API's entry point: `api.calculate` with method "photon_map" calls this (with its caster)."""
+def calculate(scene: Scene, settings, control: RunControl | None = None, caster: RayCaster | None = None,
+              direct_lux: np.ndarray | None = None, checkpoint=None):  # fmt: skip
+    """The API's entry point: `api.calculate` with method "photon_map" calls this (with its caster;
+    the automatic method with `direct_lux` and `checkpoint`, see `_solve`)."""
     from .api import CalculationResult
 
     start = time.perf_counter()
     s = settings_from(settings)
-    r = photon_map(scene, s, control, caster=caster)
+    r = photon_map(scene, s, control, caster=caster, direct_lux=direct_lux, checkpoint=checkpoint)
     return CalculationResult(
         r.illuminance_lux, r.direct_lux, r.standard_error_lux, "photon_map", r.photons, s.seed,
         time.perf_counter() - start, r.stop_reason,
