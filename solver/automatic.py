@@ -445,8 +445,14 @@ def refine_pilot(prepared, s, control, pilot: Pilot, first) -> tuple[Pilot, obje
     # the points' mean variance per photon at both sizes (the second has 1 degree of freedom per
     # point: only its mean over the points is used), clipped to 1/4 .. 4
     ratio = float(np.clip(_mean_variance(r2) / max(_mean_variance(first), 1e-300), 0.25, 4.0))
+    # a batch's growth per photon beyond the second size: the measured slope between the two sizes
+    # where below the timed trace (the probe's 2 x 16,000 photons carry per-call set-up: 7.5 us a
+    # photon on the office floor against a slope of 3 us, which a 486,000-photon batch then kept)
+    n_a, t_a = pilot.batch_photons[0], pilot.batch_seconds[0]
+    slope = max((t_b - t_a) / max(n_b - n_a, 1), 0.25 * pilot.per_photon_s)
     refined = dataclasses.replace(pilot, photons=pilot.photons + r2.photons, seconds=pilot.seconds + r2.seconds,
-                                  batch_seconds=(pilot.batch_seconds[0], t_b), variance_ratio=ratio)  # fmt: skip
+                                  per_photon_s=min(pilot.per_photon_s, slope), batch_seconds=(t_a, t_b),
+                                  variance_ratio=ratio)  # fmt: skip
     return refined, st_b, r2
 
 
