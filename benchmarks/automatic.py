@@ -1,6 +1,6 @@
 """Method "automatic" against the two fixed methods, at a stated target error (issue 15).
 
-    ./lucerna.sh python benchmarks/automatic.py [--scenes room,sobolev,floor64] [--seed 0]
+    ./lucerna.sh python benchmarks/automatic.py [--scenes room,sobolev,floor64] [--seeds 0,1,2]
         [--targets room=0.005,sobolev=0.002,floor64=0.005] [--on points]
 
 Per scene and target (relative SE at every point by default, the methods' own stopping rule):
@@ -16,9 +16,13 @@ Per scene and target (relative SE at every point by default, the methods' own st
   not the better method and its row is a lower bound;
 * the automatic method with the target (pilots included in its time), photon limit 5e7.
 
-Printed: wall time, photons, stop reason and the worst relative SE reached (<= target when
-reached), then the ratio automatic / min(fixed) (issue 15: <= 1.3). The machine's load is
-printed: the times are this machine's while it ran them (compare rows of one run).
+Every run is repeated for each seed (the calibration too): a run that stops by its SE stops at a
+random time (Sobolev's fixed local estimation took 1.7, 3.2, 6.2, 2.3, 3.0 and 4.4 s for seeds
+0-5), so one seed compares luck, not methods. Printed: per run and seed, wall time, photons, stop
+reason and the worst relative SE reached (<= target when reached), then per scene the median
+time over the seeds of each and the ratio median(automatic) / min(median(fixed)) (issue 15:
+<= 1.3). The machine's load is printed: the times are this machine's while it ran them (compare
+rows of one run).
 """
 
 from __future__ import annotations
@@ -83,45 +87,62 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", default="room,sobolev,floor64")
     ap.add_argument("--targets", default=",".join(f"{k}={v}" for k, v in DEFAULT_TARGETS.items()))
     ap.add_argument("--on", default="points", choices=("points", "surface means"))
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", default="0,1,2")
     args = ap.parse_args(argv)
+    seeds = [int(x) for x in args.seeds.split(",") if x]
     targets = {k: float(v) for k, v in (item.split("=") for item in args.targets.split(",") if item)}
-    print(f"cpu_count {os.cpu_count()}, load average {os.getloadavg()[0]:.2f} (1 min); target on {args.on}")
+    print(f"cpu_count {os.cpu_count()}, load average {os.getloadavg()[0]:.2f} (1 min); target on {args.on}; "
+          f"seeds {seeds}")  # fmt: skip
     calculate(sobolev_planes(), CalculationSettings(method="automatic", photons=100_000))  # warm-up
-    header = "| scene | target | run | method | time s | photons | stop | worst rel. SE % | reached |"
+    header = "| scene | target | seed | run | method | time s | photons | stop | worst rel. SE % | reached |"
     rows, ratios = [header, "|---" * (header.count("|") - 1) + "|"], []
     for key in [k for k in args.scenes.split(",") if k]:
         title, build, cal_photons = SCENES[key]
         scene, target = build(), targets[key]
-        times = {}
-        for method in ("local_estimation", "photon_map"):
-            s = expert_settings(scene, method, target, args.on, cal_photons, args.seed)
-            if times:  # the second method: once past 3x the first, it is not the better one
-                s = dataclasses.replace(s, time_limit_s=max(1.5 * min(times.values()), 20.0))
+        times = {"local_estimation": [], "photon_map": [], "automatic": []}
+        chosen = []
+        for seed in seeds:
+            first = None
+            for method in ("local_estimation", "photon_map"):
+                s = expert_settings(scene, method, target, args.on, cal_photons, seed)
+                if first is not None:  # the second method: once past 1.5x the first, it is not the better one
+                    s = dataclasses.replace(s, time_limit_s=max(1.5 * first, 20.0))
+                r, sec = timed(scene, s)
+                first = sec if first is None else first
+                times[method].append(sec)
+                w = worst(r, args.on)
+                rows.append(f"| {title} | {100 * target:g} % | {seed} | {method.replace('_', ' ')} (limit {s.photons:,}) | "
+                            f"{r.method} | {sec:.2f} | {r.photons:,} | {r.stop_reason} | {100 * w:.3f} | "
+                            f"{'yes' if w <= target else 'no'} |")  # fmt: skip
+                print(rows[-1], flush=True)
+            s = CalculationSettings(method="automatic", photons=50_000_000, seed=seed, target_relative_error=target,
+                                    target_applies_to=args.on)  # fmt: skip
             r, sec = timed(scene, s)
-            times[method] = sec
+            info = r.stats["automatic"]
+            times["automatic"].append(sec)
+            chosen.append(info)
             w = worst(r, args.on)
-            rows.append(f"| {title} | {100 * target:g} % | {method.replace('_', ' ')} (limit {s.photons:,}) | "
+            rows.append(f"| {title} | {100 * target:g} % | {seed} | automatic (pilots {info['pilot_seconds']:.2f} s) | "
                         f"{r.method} | {sec:.2f} | {r.photons:,} | {r.stop_reason} | {100 * w:.3f} | "
                         f"{'yes' if w <= target else 'no'} |")  # fmt: skip
             print(rows[-1], flush=True)
-        s = CalculationSettings(method="automatic", photons=50_000_000, seed=args.seed, target_relative_error=target,
-                                target_applies_to=args.on)  # fmt: skip
-        r, sec = timed(scene, s)
-        info = r.stats["automatic"]
-        w = worst(r, args.on)
-        best = min(times.values())
-        ratios.append((title, target, sec / best, info))
-        rows.append(f"| {title} | {100 * target:g} % | automatic (pilots {info['pilot_seconds']:.2f} s) | {r.method} | "
-                    f"{sec:.2f} | {r.photons:,} | {r.stop_reason} | {100 * w:.3f} | {'yes' if w <= target else 'no'} |")  # fmt: skip
-        print(rows[-1], flush=True)
+        med = {m: float(np.median(t)) for m, t in times.items()}
+        ratios.append((title, target, med, chosen))
     print()
     print("\n".join(rows))
     print()
-    print("| scene | target | automatic / better fixed | chose | why |")
-    print("|---|---|---|---|---|")
-    for title, target, ratio, info in ratios:
-        print(f"| {title} | {100 * target:g} % | {ratio:.2f} | {info['chosen'].replace('_', ' ')} | {info['reason']} |")
+    print("| scene | target | median s: local estimation | photon map | automatic | automatic / better fixed | chose (per seed) |")
+    print("|---|---|---|---|---|---|---|")
+    for title, target, med, chosen in ratios:
+        ratio = med["automatic"] / min(med["local_estimation"], med["photon_map"])
+        picks = ", ".join(c["chosen"].replace("_", " ") for c in chosen)
+        print(f"| {title} | {100 * target:g} % | {med['local_estimation']:.2f} | {med['photon_map']:.2f} | "
+              f"{med['automatic']:.2f} | {ratio:.2f} | {picks} |")  # fmt: skip
+    print()
+    print("Why (the automatic method's own words, per seed):")
+    for title, _, _, chosen in ratios:
+        for seed, c in zip(seeds, chosen, strict=True):
+            print(f"- {title}, seed {seed}: {c['reason']}")
     return 0
 
 

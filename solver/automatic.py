@@ -136,14 +136,6 @@ class Prediction:
     extra: dict = dataclasses.field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class Choice:
-    method: str
-    prediction: Prediction
-    predictions: dict
-    reason: str
-
-
 def _radius_variance_sum(passes: int) -> np.ndarray:
     """cumulative sum_p 1 / s_p^2 over passes 1..P (pass p's variance is pass 1's / s_p^2)."""
     i = np.arange(1, max(passes, 1))
@@ -201,6 +193,36 @@ def _whole_batches(n: float) -> int:
     return n + (-n) % PM_BATCHES
 
 
+def _le_layout(pilot: Pilot, target: float, limit: int, reuse: tuple[int, int] | None = None) -> Prediction:
+    """Local estimation's batch layout for `target` (see `predict`); `reuse` = (photons per batch,
+    batches done): a further candidate size whose done batches are saved (`le_plan`)."""
+    grid = np.unique(np.geomspace(max(pilot.batch_photons[0], 100), max(limit // 8, 200), 64).astype(int))
+    saved = np.zeros(grid.size)
+    if reuse is not None and reuse[0] <= limit // 8:
+        grid = np.append(grid, int(reuse[0]))
+        saved = np.append(saved, float(reuse[1]))
+    t_n = np.array([le_batch_seconds(pilot, n) for n in grid])
+    v_n = np.array([le_variance(pilot, n) for n in grid])
+
+    def batches_for(factor):
+        b = np.maximum(8, np.ceil(factor * v_n / (target**2 * grid)))
+        return 8 + 4 * np.ceil((b - 8) / 4)
+
+    costs = np.array([(batches_for(f) - saved) * t_n for f in NEED_FACTORS])  # (factors, grid)
+    regret = np.max(costs / np.maximum(costs.min(axis=1, keepdims=True), 1e-300), axis=0)
+    mid = len(NEED_FACTORS) // 2
+    k = int(np.argmin(regret + 1e-9 * costs[mid] / max(costs.max(), 1e-300)))
+    n_b = int(grid[k])
+    b = int(batches_for(1.0)[k])
+    need = b * n_b
+    batches = max(2, min(max(16, int(LE_LIMIT_FACTOR * b)), limit // n_b))
+    err = math.sqrt(le_variance(pilot, n_b) / need)
+    # the time at the largest need factor: what the photon map must beat (the measured needs)
+    extra = {"batches": batches, "seconds_high": pilot.fixed_s + float(costs[-1, k])}
+    extra |= {"reuse": True} if saved[k] > 0 else {}
+    return Prediction(pilot.method, batches * n_b, need, pilot.fixed_s + float(costs[mid, k]), err, need <= limit, extra)
+
+
 def predict(pilot: Pilot, target: float | None, limit: int) -> Prediction:
     """Photons needed for `target` (relative SE), the final run's photon limit, settings and time.
 
@@ -222,27 +244,7 @@ def predict(pilot: Pilot, target: float | None, limit: int) -> Prediction:
         # (its time over the best layout's for that need), and the time predicted is at the middle
         # factor. (Tried before: batches held below the collision-subset cap took the room 213 s
         # for 0.5 % in 450 small batches; a sixteenth of the need lost on Sobolev.)
-        grid = np.unique(np.geomspace(max(pilot.batch_photons[0], 100), max(limit // 8, 200), 64).astype(int))
-        t_n = np.array([le_batch_seconds(pilot, n) for n in grid])
-        v_n = np.array([le_variance(pilot, n) for n in grid])
-
-        def batches_for(factor):
-            b = np.maximum(8, np.ceil(factor * v_n / (target**2 * grid)))
-            return 8 + 4 * np.ceil((b - 8) / 4)
-
-        costs = np.array([batches_for(f) * t_n for f in NEED_FACTORS])  # (factors, grid)
-        regret = np.max(costs / costs.min(axis=1, keepdims=True), axis=0)
-        k = int(np.argmin(regret + 1e-9 * costs[len(NEED_FACTORS) // 2] / costs.max()))
-        n_b = int(grid[k])
-        b = int(batches_for(1.0)[k])
-        need = b * n_b
-        batches = max(16, int(LE_LIMIT_FACTOR * b))
-        batches = max(2, min(batches, limit // n_b))
-        ask = batches * n_b
-        mid = NEED_FACTORS[len(NEED_FACTORS) // 2]
-        sec = pilot.fixed_s + float(batches_for(mid)[k]) * float(t_n[k])
-        err = math.sqrt(le_variance(pilot, n_b) / need)
-        return Prediction(pilot.method, ask, need, sec, err, need <= limit, {"batches": batches})
+        return _le_layout(pilot, target, limit)
     m_full = _whole_batches(pilot.pass_photons)
     if target is None:
         passes = max(1, int(round(limit / m_full)))
@@ -264,68 +266,6 @@ def predict(pilot: Pilot, target: float | None, limit: int) -> Prediction:
     sec, err = _pm(pilot, passes, per_pass)
     extra = {"photons_per_pass": per_pass, "min_passes": 1}
     return Prediction(pilot.method, ask, need, sec, err, need <= limit, extra)
-
-
-def choose(pilots: dict, target: float | None, limits: dict, note: str = "") -> Choice:
-    """The method to run, from the pilots' measured numbers (pure: unit-tested on synthetic ones).
-
-    `pilots`: {method: Pilot}; `limits`: {method: photon limit}."""
-    preds = {m: predict(p, target, limits[m]) for m, p in pilots.items()}
-    le, pm = preds.get("local_estimation"), preds.get("photon_map")
-    if le is None or pm is None:
-        only = le or pm
-        what = f"{100 * target:.3g} %" if target is not None else f"{100 * only.relative_error:.2g} %"
-        reason = (f"{note or 'only ' + _NAME[only.method] + ' was measured'}; "
-                  f"{_NAME[only.method]} is predicted to reach {what} in {only.seconds:.3g} s "
-                  f"({only.photons_needed:,} photons)")  # fmt: skip
-        return Choice(only.method, only, preds, reason)
-    if target is None:
-        eff = {m: 1.0 / max(p.relative_error**2 * p.seconds, 1e-300) for m, p in preds.items()}
-        ratio = eff["photon_map"] / eff["local_estimation"]
-        pick = "photon_map" if ratio > 1.0 + TIE_MARGIN else "local_estimation"
-        other = "local_estimation" if pick == "photon_map" else "photon_map"
-        reason = (
-            f"no target error: {_NAME[pick]} gives {max(ratio, 1 / ratio):.2g}x the accuracy per second "
-            f"of {_NAME[other]} (predicted {100 * preds[pick].relative_error:.2g} % in "
-            f"{preds[pick].seconds:.3g} s with {preds[pick].photons_limit:,} photons)"
-        )
-        if pick == "local_estimation" and ratio > 1.0:
-            reason = (f"no target error: the photon map's accuracy per second is within {100 * TIE_MARGIN:.0f} % of "
-                      "local estimation's, which is kept (no kernel bias)")  # fmt: skip
-        return Choice(pick, preds[pick], preds, reason)
-    if le.reaches_target != pm.reaches_target:
-        pick = "local_estimation" if le.reaches_target else "photon_map"
-        other = preds["photon_map" if pick == "local_estimation" else "local_estimation"]
-        reason = (
-            f"only {_NAME[pick]} reaches {100 * target:.3g} % within the photon limit "
-            f"(predicted {preds[pick].photons_needed:,} photons, {preds[pick].seconds:.3g} s; "
-            f"{_NAME[other.method]} would need {other.photons_needed:,})"
-        )
-        return Choice(pick, preds[pick], preds, reason)
-    if not le.reaches_target:  # neither: the lower error within the budget
-        e_le = predict(pilots["local_estimation"], None, limits["local_estimation"]).relative_error
-        e_pm = predict(pilots["photon_map"], None, limits["photon_map"]).relative_error
-        pick = "local_estimation" if e_le <= e_pm else "photon_map"
-        reason = (
-            f"neither reaches {100 * target:.3g} % within the photon limit; {_NAME[pick]} gets closer "
-            f"(predicted {100 * min(e_le, e_pm):.3g} % against {100 * max(e_le, e_pm):.3g} %)"
-        )
-        return Choice(pick, preds[pick], preds, reason)
-    ratio = le.seconds / max(pm.seconds, 1e-9)
-    pick = "photon_map" if ratio > 1.0 + TIE_MARGIN else "local_estimation"
-    if pick == "photon_map":
-        reason = (f"the photon map is predicted to reach {100 * target:.3g} % in {pm.seconds:.3g} s "
-                  f"({pm.photons_needed:,} photons), {ratio:.2g}x faster than local estimation "
-                  f"({le.seconds:.3g} s, {le.photons_needed:,} photons)")  # fmt: skip
-    elif ratio > 1.0:
-        reason = (f"both reach {100 * target:.3g} % in about the same time (local estimation {le.seconds:.3g} s, "
-                  f"photon map {pm.seconds:.3g} s, within {100 * TIE_MARGIN:.0f} %): local estimation is kept "
-                  "(no kernel bias)")  # fmt: skip
-    else:
-        reason = (f"local estimation is predicted to reach {100 * target:.3g} % in {le.seconds:.3g} s "
-                  f"({le.photons_needed:,} photons), {1 / ratio:.2g}x faster than the photon map "
-                  f"({pm.seconds:.3g} s, {pm.photons_needed:,} photons)")  # fmt: skip
-    return Choice(pick, preds[pick], preds, reason)
 
 
 def noisy_worst_variance(variance_per_photon: np.ndarray, dof: int, seed: int) -> float:
@@ -488,25 +428,11 @@ def _mean_variance(result) -> float:
 
 def le_plan(pilot: Pilot, target: float | None, limit: int, reuse_photons: int, reuse_batches: int) -> Prediction:
     """Local estimation's final run after the pilots (their fixed part paid: `pilot.fixed_s` 0):
-    `predict`'s layout, or batches of the second pilot size where its `reuse_batches` batches,
-    already done, make that faster (they are then the run's first batches)."""
-    best = predict(pilot, target, limit)
+    `predict`'s layout, with the second pilot size as one more candidate whose `reuse_batches`
+    batches, already done, are saved (they are then the run's first batches)."""
     if target is None or reuse_batches <= 0:
-        return best
-    n = int(reuse_photons)
-
-    def batches_for(factor):
-        b = max(8, int(math.ceil(factor * le_variance(pilot, n) / (target**2 * n))))
-        return 8 + 4 * int(math.ceil((b - 8) / 4))
-
-    b = batches_for(1.0)
-    # compared as `predict` times its layouts: at the middle need factor (the done batches saved)
-    sec = (batches_for(NEED_FACTORS[len(NEED_FACTORS) // 2]) - reuse_batches) * le_batch_seconds(pilot, n)
-    if sec >= best.seconds or b * n > limit:
-        return best
-    batches = max(2, min(max(16, int(LE_LIMIT_FACTOR * b)), limit // n))
-    return Prediction(pilot.method, batches * n, b * n, sec, math.sqrt(le_variance(pilot, n) / (b * n)), True,
-                      {"batches": batches, "reuse": True})  # fmt: skip
+        return predict(pilot, target, limit)
+    return _le_layout(pilot, target, limit, (int(reuse_photons), int(reuse_batches)))
 
 
 def pm_plan(info: dict, target: float | None, limit: int, seed: int) -> Prediction:
@@ -526,6 +452,11 @@ def pm_plan(info: dict, target: float | None, limit: int, seed: int) -> Predicti
     # the run's own SE has 7 degrees of freedom a pass (many, by its end): its stopping rule adds
     # little noise, while the first pass's 7 make its worst points' values high already, so
     # v is their WORST_QUANTILE without `noisy_worst_variance`'s draws (a conservative choice)
+    if info.get("target_applies_to", "points") == "points" and v_k.size >= 64:
+        # pooled in groups of 8 consecutive points (a grid's neighbours, whose variances differ
+        # little): 56 degrees of freedom a value, so the quantile is the worst points', not the
+        # first pass's noise (unpooled, the 64-room floor was predicted 17 passes; it needed 10)
+        v_k = v_k[: v_k.size - v_k.size % 8].reshape(-1, 8).mean(axis=1)
     v = float(np.quantile(v_k, WORST_QUANTILE)) if v_k.size else 0.0
     if target is not None:
         ok = np.flatnonzero(v / m * sums / p**2 <= target**2)
@@ -699,7 +630,10 @@ def _pm_wins(le: Prediction, pm: Prediction, target: float | None) -> bool:
         return eff["pm"] > (1.0 + TIE_MARGIN) * eff["le"]
     if le.reaches_target != pm.reaches_target:
         return pm.reaches_target
-    return pm.seconds * (1.0 + TIE_MARGIN) < le.seconds
+    # local estimation's need was 2x (the room) to 6x (the 64-room floor) its pilot's prediction:
+    # the photon map, whose first pass predicts its own well (7 of 8 passes on the room, 10 of 10
+    # on the floor), is compared with local estimation at the largest need factor
+    return pm.seconds * (1.0 + TIE_MARGIN) < le.extra.get("seconds_high", le.seconds)
 
 
 def _reason(method: str, le: Prediction, pm: Prediction | None, target: float | None) -> str:
@@ -716,4 +650,4 @@ def _reason(method: str, le: Prediction, pm: Prediction | None, target: float | 
     return f"after the photon map's first pass, local estimation is predicted to reach {what} first: {le_txt}, against {pm_txt}"
 
 
-__all__ = ["Choice", "Pilot", "Prediction", "calculate_automatic", "choose", "le_plan", "noisy_worst_variance", "pm_plan", "predict"]
+__all__ = ["Pilot", "Prediction", "calculate_automatic", "le_plan", "noisy_worst_variance", "pm_plan", "predict"]

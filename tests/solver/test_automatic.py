@@ -30,30 +30,104 @@ def _pm(v=4.0, fixed=0.1, per_photon=5e-6, per_pass=0.5, pass_photons=750_000):
 LIMITS = {"local_estimation": 50_000_000, "photon_map": 1_000_000_000}
 
 
-def test_le_prediction_is_the_fastest_batch_layout_for_the_variance_law():
-    """SE^2 = v / N: the batch size n of the least time fixed + B(n) t(n), B(n) = v / (t^2 n)
-    batches (at least 8, then steps of 4: the run's checks), t(n) the power law through the two
-    measured sizes; the photon limit 8x the need, so the run can go on where the need was short."""
+def test_le_prediction_is_the_least_regret_batch_layout():
+    """SE^2 = v(n) / N: B(n, f) = f v(n) / (t^2 n) batches (at least 8, then steps of 4: the run's
+    checks) for a need f x the prediction, each of the batch time t(n) (the power law through the two
+    measured sizes); the batch size is the one of the least worst-case regret over NEED_FACTORS
+    (checked here against a plain loop), the time is at the middle factor, the limit 8x the need."""
     p = _le(v=2.0)
-    pred = A.predict(p, 0.005, LIMITS["local_estimation"])
+    t = 0.005
+    pred = A.predict(p, t, LIMITS["local_estimation"])
     batches = pred.extra["batches"]
     n_b = pred.photons_limit // batches
     need_batches = pred.photons_needed // n_b
     assert pred.photons_needed == need_batches * n_b and need_batches >= 8 and (need_batches - 8) % 4 == 0
-    assert need_batches * n_b >= 2.0 / 0.005**2 - n_b  # enough for the variance law (whole batches)
+    assert need_batches * n_b >= 2.0 / t**2 - n_b  # enough for the variance law (whole batches)
     assert batches == 8 * need_batches
     assert pred.relative_error == pytest.approx(math.sqrt(2.0 / pred.photons_needed), rel=1e-12)
-    beta = math.log(0.32 / 0.02) / math.log(16)
-    assert pred.seconds == pytest.approx(0.2 + need_batches * 0.02 * (n_b / 2000) ** beta, rel=1e-9)
-    # no other batch size of the grid is predicted faster (the power law's beta < 1 favours few, large batches)
-    for n in (2000, 8000, 32_000, 100_000):
-        b = max(8, math.ceil(2.0 / (0.005**2 * n)))
-        b = 8 + 4 * math.ceil((b - 8) / 4)
-        assert 0.2 + b * A.le_batch_seconds(p, n) >= pred.seconds * (1 - 1e-9)
+
+    def cost(n, f):
+        b = max(8, math.ceil(f * A.le_variance(p, n) / (t**2 * n)))
+        return (8 + 4 * math.ceil((b - 8) / 4)) * A.le_batch_seconds(p, n)
+
+    grid = np.unique(np.geomspace(2000, LIMITS["local_estimation"] // 8, 64).astype(int))
+    best = {f: min(cost(n, f) for n in grid) for f in A.NEED_FACTORS}
+    regret = {int(n): max(cost(n, f) / best[f] for f in A.NEED_FACTORS) for n in grid}
+    assert regret[n_b] <= min(regret.values()) * (1 + 1e-9)
+    assert pred.seconds == pytest.approx(0.2 + cost(n_b, A.NEED_FACTORS[1]), rel=1e-9)
     # never below the second size's time plus the photons' tracing (timing noise at the two sizes)
     noisy = _le(t_a=0.05, t_b=0.04)
     assert A.le_batch_seconds(noisy, 132_000) == pytest.approx(0.04 + 5e-6 * 100_000)
     assert A.le_batch_seconds(noisy, 8000) == pytest.approx(0.05)
+
+
+def test_le_plan_keeps_the_second_pilot_size_where_its_done_batches_make_it_the_least_regret():
+    """The second pilot size is one more candidate of `predict`'s least-regret layout, with the
+    batches it has done saved at every need factor (checked against a plain loop)."""
+    p = dataclasses.replace(_le(v=2.0, fixed=0.0), batch_photons=(2000, 32_000), batch_seconds=(0.02, 0.32))
+    t, lim = 0.005, LIMITS["local_estimation"]
+
+    def cost(n, f, saved=0):
+        b = max(8, math.ceil(f * A.le_variance(p, n) / (t**2 * n)))
+        return (8 + 4 * math.ceil((b - 8) / 4) - saved) * A.le_batch_seconds(p, n)
+
+    for done in (2, 7):
+        plan = A.le_plan(p, t, lim, 32_000, done)
+        grid = [(int(n), 0) for n in np.unique(np.geomspace(2000, lim // 8, 64).astype(int))] + [(32_000, done)]
+        best = {f: min(cost(n, f, d) for n, d in grid) for f in A.NEED_FACTORS}
+        regret = {(n, d): max(cost(n, f, d) / best[f] for f in A.NEED_FACTORS) for n, d in grid}
+        pick = min(regret, key=regret.get)
+        n_b = plan.photons_limit // plan.extra["batches"]
+        assert (n_b, done if plan.extra.get("reuse") else 0) == pick
+        assert plan.seconds == pytest.approx(cost(*pick[:1], A.NEED_FACTORS[1], pick[1]))
+    assert A.le_plan(p, t, lim, 32_000, 7).extra.get("reuse")  # 7 of 8 batches done: kept
+    assert A.le_plan(p, t, lim, 32_000, 0) == A.predict(p, t, lim)
+
+
+def test_noisy_worst_variance_is_the_stopping_rules_median_maximum():
+    """P equal values v with d degrees of freedom: the largest of P estimates v chi2_d / d has the
+    median x with F(x d)^P = 1/2 (F the chi2_d CDF). The function's median of 33 draws lies between
+    the maximum's quartiles unless it is off (probability ~1e-3 for an honest sampler)."""
+    from scipy.stats import chi2
+
+    for points, d in ((21, 7), (1600, 7), (5000, 70)):
+        got = A.noisy_worst_variance(np.full(points, 3.0), d, seed=1)
+        q = {p: 3.0 * chi2.ppf(p ** (1.0 / points), d) / d for p in (0.25, 0.75)}
+        assert q[0.25] <= got <= q[0.75], (points, d, got, q)
+    # a pilot's single extreme value is clipped at the WORST_QUANTILE (mostly its own noise)
+    v = np.ones(1000)
+    v[7] = 1e3
+    assert A.noisy_worst_variance(v, 7, 1) < 10.0
+
+
+def test_pm_plan_counts_the_pppm_passes_after_the_first():
+    """After pass 1 (m photons, every point at 1 % relative SE: v = 1e-4 m): the first P with
+    v / (m P^2) sum_p 1 / s_p^2 <= t^2, and P - 1 more passes, each as long as the first."""
+    m, e = 10_000, np.full(50, 100.0)
+    info = {"passes": 1, "photons_per_pass": m, "max_passes": 1000, "setup_s": 0.1, "passes_s": 2.0,
+            "illuminance_lux": e, "standard_error_lux": 0.01 * e, "surface_means_lux": {}}  # fmt: skip
+    pred = A.pm_plan(info, 0.003, 10**9, seed=0)
+    P = pred.photons_needed // m
+    s2 = np.concatenate([[1.0], np.cumprod((np.arange(1, P) + 0.7) / (np.arange(1, P) + 1.0))])
+    v = 1e-4 * m
+    assert v / m * np.sum(1.0 / s2) / P**2 <= 0.003**2 < v / m * np.sum(1.0 / s2[:-1]) / (P - 1) ** 2
+    assert pred.seconds == pytest.approx(2.0 * (P - 1)) and pred.reaches_target
+    # a photon limit too small for the target: it says so
+    assert not A.pm_plan(info, 0.003, 3 * m, seed=0).reaches_target
+
+
+def test_photon_map_goes_on_only_when_predicted_faster_by_the_margin():
+    le = A.Prediction("local_estimation", 10**6, 10**6, 10.0, 0.005, True)
+
+    def pm(sec, reaches=True, err=0.005):
+        return A.Prediction("photon_map", 10**6, 10**6, sec, err, reaches)
+
+    assert A._pm_wins(le, pm(10.0 / 1.2), 0.005)
+    assert not A._pm_wins(le, pm(10.0 / 1.05), 0.005)  # within TIE_MARGIN: local estimation kept
+    assert not A._pm_wins(le, pm(1.0, reaches=False), 0.005)  # only local estimation reaches it
+    assert A._pm_wins(dataclasses.replace(le, reaches_target=False), pm(50.0), 0.005)
+    # no target: accuracy per second at the budget
+    assert A._pm_wins(le, pm(10.0, err=0.004), None) and not A._pm_wins(le, pm(10.0, err=0.0049), None)
 
 
 def test_le_variance_follows_the_measured_ratio_between_the_two_batch_sizes():
@@ -93,53 +167,6 @@ def test_pm_prediction_follows_the_pppm_radius_law():
     assert many.photons_limit >= many.photons_needed + 2 * m
 
 
-def test_choice_on_synthetic_pilots():
-    # local estimation cheaper per error: chosen, and the reason says why
-    c = A.choose({"local_estimation": _le(v=1.0), "photon_map": _pm(v=9.0)}, 0.005, LIMITS)
-    assert c.method == "local_estimation" and "faster than the photon map" in c.reason
-    assert c.predictions["photon_map"].seconds > c.predictions["local_estimation"].seconds
-    # the photon map far cheaper per photon (a large local estimation batch cost): the photon map
-    c = A.choose({"local_estimation": _le(v=1.0, t_a=1.0, t_b=16.0), "photon_map": _pm(v=1.2, per_pass=0.1)}, 0.005,
-                 LIMITS)  # fmt: skip
-    assert c.method == "photon_map" and "faster than local estimation" in c.reason
-    assert c.prediction is c.predictions["photon_map"]
-
-
-def test_near_tie_keeps_local_estimation():
-    le = _le(v=1.0)
-    t_le = A.predict(le, 0.005, LIMITS["local_estimation"]).seconds
-    # a photon map predicted 5 % faster: within the margin, local estimation is kept
-    pm = _pm(v=1e-9, fixed=t_le / 1.05 - 0.5, per_photon=0.0, per_pass=0.5)
-    c = A.choose({"local_estimation": le, "photon_map": pm}, 0.005, LIMITS)
-    assert c.predictions["photon_map"].seconds == pytest.approx(t_le / 1.05)
-    assert c.method == "local_estimation" and "kept" in c.reason
-    pm = _pm(v=1e-9, fixed=t_le / 1.3 - 0.5, per_photon=0.0, per_pass=0.5)
-    assert A.choose({"local_estimation": le, "photon_map": pm}, 0.005, LIMITS).method == "photon_map"
-
-
-def test_photon_limit_decides_when_only_one_method_reaches():
-    limits = {"local_estimation": 100_000, "photon_map": 100_000}
-    c = A.choose({"local_estimation": _le(v=100.0), "photon_map": _pm(v=0.5)}, 0.005, limits)
-    assert c.method == "photon_map" and c.reason.startswith("only the photon map reaches 0.5 %")
-    c = A.choose({"local_estimation": _le(v=1e4), "photon_map": _pm(v=1e4)}, 0.001, limits)
-    assert "neither reaches" in c.reason
-    assert not c.predictions["local_estimation"].reaches_target
-
-
-def test_without_a_target_the_budget_and_accuracy_per_second_decide():
-    c = A.choose({"local_estimation": _le(v=1.0), "photon_map": _pm(v=30.0)}, None, LIMITS | {"photon_map": 500_000})
-    assert c.method == "local_estimation" and "no target error" in c.reason
-    assert c.prediction.photons_limit == LIMITS["local_estimation"]
-    c = A.choose({"local_estimation": _le(v=1.0, t_a=2.0, t_b=32.0), "photon_map": _pm(v=1.0)}, None,
-                 {"local_estimation": 500_000, "photon_map": 500_000})  # fmt: skip
-    assert c.method == "photon_map" and c.prediction.photons_limit == 500_000
-
-
-def test_only_local_estimation_measured_names_the_reason():
-    c = A.choose({"local_estimation": _le()}, 0.01, LIMITS, note="the photon map's pilot ran past 1 s")
-    assert c.method == "local_estimation" and c.reason.startswith("the photon map's pilot ran past 1 s; ")
-
-
 def test_api_knows_the_method_and_its_photon_range():
     assert "automatic" in METHODS
     assert check_photon_count("automatic", 2e8) == 200_000_000  # the photon map's range is the wider
@@ -162,7 +189,9 @@ def test_automatic_picks_runs_and_says_why(auto_runs):
     assert r.method == info["chosen"] and r.method in ("local_estimation", "photon_map")
     assert A._NAME[info["chosen"]] in info["reason"]
     le = info["pilots"]["local_estimation"]
-    assert le["photons"] == A.pilot_photons(4_000_000) and le["variance_per_photon"] > 0.0
+    n0 = A.pilot_photons(4_000_000)
+    second = 2 * A.SECOND_SIZE * (n0 // A.PILOT_BATCHES)  # measured once local estimation goes on
+    assert le["photons"] == n0 + (second if r.method == "local_estimation" else 0) and le["variance_per_photon"] > 0.0
     assert set(info["predictions"]) <= {"local_estimation", "photon_map"}
     assert info["predictions"][r.method]["photons_needed"] > 0
     assert r.seed == 3 and r.seconds >= info["final_seconds"]
@@ -181,13 +210,16 @@ def test_automatic_meets_the_target_and_the_exact_answer(auto_runs):
 
 
 def test_automatic_is_deterministic_for_a_seed(auto_runs):
-    """Same seed: the same pilots' photons and variances, so the same photon count; the method
-    depends on measured times, but on Sobolev local estimation wins by far: the same result."""
+    """Same seed: the same pilots' photons, so the same variances; the method and the batch
+    layout also depend on measured times (the pilots time the machine), so two runs may lay out
+    their batches differently; where they chose the same, the results are identical."""
     scene, a, b = auto_runs
-    assert a.method == b.method == "local_estimation"
-    assert a.photons == b.photons
-    np.testing.assert_array_equal(a.illuminance_lux, b.illuminance_lux)
-    np.testing.assert_array_equal(a.standard_error_lux, b.standard_error_lux)
+    assert a.method == b.method == "local_estimation"  # on Sobolev the photon map is not tried
     for m in a.stats["automatic"]["pilots"]:
         assert (a.stats["automatic"]["pilots"][m]["variance_per_photon"]
                 == b.stats["automatic"]["pilots"][m]["variance_per_photon"])  # fmt: skip
+    layout = [r.stats["automatic"]["predictions"]["local_estimation"]["photons_limit"] for r in (a, b)]
+    if layout[0] == layout[1]:
+        assert a.photons == b.photons
+        np.testing.assert_array_equal(a.illuminance_lux, b.illuminance_lux)
+        np.testing.assert_array_equal(a.standard_error_lux, b.standard_error_lux)
