@@ -1,6 +1,7 @@
 """Method "automatic" against the two fixed methods, at a stated target error (issue 15).
 
-    ./lucerna.sh python benchmarks/automatic.py [--scenes room,sobolev,floor64] [--seeds 0,1,2]
+    ./lucerna.sh python benchmarks/automatic.py [--scenes room,sobolev,floor64]
+        [--seeds room=0-2,sobolev=0-8,floor64=0-2]
         [--targets room=0.005,sobolev=0.002,floor64=0.005] [--on points]
 
 Per scene and target (relative SE at every point by default, the methods' own stopping rule):
@@ -87,12 +88,27 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", default="room,sobolev,floor64")
     ap.add_argument("--targets", default=",".join(f"{k}={v}" for k, v in DEFAULT_TARGETS.items()))
     ap.add_argument("--on", default="points", choices=("points", "surface means"))
-    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--seeds", default="room=0-2,sobolev=0-8,floor64=0-2",
+                    help="per scene: name=first-last (or one list for every scene: 0,1,2)")
     args = ap.parse_args(argv)
-    seeds = [int(x) for x in args.seeds.split(",") if x]
+
+    def seed_list(text):
+        if "-" in text:
+            lo, hi = text.split("-")
+            return list(range(int(lo), int(hi) + 1))
+        return [int(x) for x in text.split(",") if x]
+
+    if "=" in args.seeds:
+        per_scene = {}
+        for item in args.seeds.split(","):
+            if "=" in item:
+                k, v = item.split("=")
+                per_scene[k] = seed_list(v)
+    else:
+        per_scene = dict.fromkeys(SCENES, seed_list(args.seeds))
     targets = {k: float(v) for k, v in (item.split("=") for item in args.targets.split(",") if item)}
     print(f"cpu_count {os.cpu_count()}, load average {os.getloadavg()[0]:.2f} (1 min); target on {args.on}; "
-          f"seeds {seeds}")  # fmt: skip
+          f"seeds {per_scene}")  # fmt: skip
     calculate(sobolev_planes(), CalculationSettings(method="automatic", photons=100_000))  # warm-up
     header = "| scene | target | seed | run | method | time s | photons | stop | worst rel. SE % | reached |"
     rows, ratios = [header, "|---" * (header.count("|") - 1) + "|"], []
@@ -101,6 +117,7 @@ def main(argv=None) -> int:
         scene, target = build(), targets[key]
         times = {"local_estimation": [], "photon_map": [], "automatic": []}
         chosen = []
+        seeds = per_scene.get(key, [0])
         for seed in seeds:
             first = None
             for method in ("local_estimation", "photon_map"):
@@ -127,20 +144,20 @@ def main(argv=None) -> int:
                         f"{'yes' if w <= target else 'no'} |")  # fmt: skip
             print(rows[-1], flush=True)
         med = {m: float(np.median(t)) for m, t in times.items()}
-        ratios.append((title, target, med, chosen))
+        ratios.append((title, target, med, chosen, seeds))
     print()
     print("\n".join(rows))
     print()
     print("| scene | target | median s: local estimation | photon map | automatic | automatic / better fixed | chose (per seed) |")
     print("|---|---|---|---|---|---|---|")
-    for title, target, med, chosen in ratios:
+    for title, target, med, chosen, _ in ratios:
         ratio = med["automatic"] / min(med["local_estimation"], med["photon_map"])
         picks = ", ".join(c["chosen"].replace("_", " ") for c in chosen)
         print(f"| {title} | {100 * target:g} % | {med['local_estimation']:.2f} | {med['photon_map']:.2f} | "
               f"{med['automatic']:.2f} | {ratio:.2f} | {picks} |")  # fmt: skip
     print()
     print("Why (the automatic method's own words, per seed):")
-    for title, _, _, chosen in ratios:
+    for title, _, _, chosen, seeds in ratios:
         for seed, c in zip(seeds, chosen, strict=True):
             print(f"- {title}, seed {seed}: {c['reason']}")
     return 0

@@ -1,47 +1,43 @@
-"""Method "automatic": short pilots of both multiple-reflection methods, then the faster one.
+"""Method "automatic": local estimation's pilot, the photon map's first pass, then the faster one.
 
 The paper's future work asks for calculation parameters chosen by the machine. Here they are
-chosen from measurements on this scene, on this machine, now (docs/automatic.md):
+chosen from measurements on this scene, on this machine, now (docs/automatic.md). Nothing a
+pilot computes is thrown away that the final run could use:
 
-1. Pilots, each a real run of the method at every calculation point, with seeds of their own
-   (the final run never reuses their photons; its result is the chosen method's for the seed):
-   * local estimation, 12 batches of `PILOT_PHOTONS` / 12 photons; the run times its batches
-     (stats "batch_seconds"), so their wall time over their count times a batch and the rest is
-     the fixed part
-     (set-up, exact direct light, visibility table); then 2 batches of 16x the photons (a batch's
-     cost at a second size: it grows much more slowly than its photons), and a timed trace of
-     32,000 photons (the least a batch can grow by per photon);
-   * the photon map, one pass of `PILOT_PHOTONS`: fixed part before its pass, and in the pass
-     its own stage timings split the photons' part (trace, map) from the pass's (density,
-     gather, probes). It runs within a budget, `PM_PILOT_SHARE` of local estimation's predicted
-     run: past it, it is stopped and local estimation chosen (a method whose pilot alone costs
-     that much of the other's whole run is not going to win by enough to pay for it).
-2. Variance per photon at the quantity the target applies to: v = (SE / E)^2 x photons at the
-   99.5th percentile of the points (or the worst calculation surface's mean), E floored as the
-   methods floor it (the maximum of a pilot's points is mostly its own noise).
-   Local estimation's batches are independent: SE^2 = v(n) / N, v(n) at batch size n from the
-   two pilot sizes' mean-variance ratio (`le_variance`). The photon map's passes shrink the
-   kernel radius (PPPM): pass p's variance is v / (m s_p^2) for passes of m photons and radius
-   factors s_p, so P passes give v / (m P^2) sum_p 1 / s_p^2 (one pass of N: v / N).
-3. The choice: the photons each needs for the target, its predicted time, and the method
-   predicted to finish first; within `TIE_MARGIN` local estimation is kept (no kernel bias; a
-   near tie is also where the machine's timing noise could flip the choice). Only one reaching
-   the target within the photon limit: that one; neither: the one predicted closer. Without a
-   target: the higher accuracy per second, 1 / (SE^2 x time), at the photon budget, run with it.
-4. The final run: the chosen method with the target (it stops once its reported SE meets it).
-   Local estimation: the batch size of the least predicted time (batches needed v(n) / (t^2 n),
-   at least 8, each of the batch time t(n)), a photon limit 8x the prediction: its checks come
-   after 8 batches, then every 4. The photon map:
-   passes of the predicted photons (or of its usual pass size, when more passes are needed),
-   checked after every pass, limit 3x. Both at most the settings' photons and the method's range.
+1. Local estimation is prepared once (`local_estimation.PreparedLocalEstimation`: the ray
+   caster, the estimators and their visibility tables, the exact direct light on a thread of its
+   own); its pilots and its final run are stages on it, so its fixed part is paid once.
+   * Its first pilot: `PILOT_BATCHES` batches of `pilot_photons` / `PILOT_BATCHES` (own seed):
+     variance per photon and the time of a batch; a timed photon trace (2 x `TRACE_PROBE`,
+     every thread) gives the tracing rate.
+   * Its second pilot: `SECOND_BATCHES` batches of 16x the first size (a batch's time and mean
+     variance at a second size: `le_batch_seconds`, `le_variance`), seeded as the final run's
+     if it keeps that size (they are then its first batches). Then its layout (`_le_layout`):
+     the batch size of the least worst-case regret over needs of `NEED_FACTORS` x the
+     prediction (measured needs were 2x to 6x the pilot's: a batch's variance is heavy-tailed
+     where visibility culling re-weights), the photon limit 8x the prediction.
+2. The photon map's first pass is its pilot and the start of its final run (`checkpoint`, with
+   local estimation's direct light handed over). It is not tried where tracing one pass alone
+   would take more than `PM_PILOT_SHARE` of local estimation's predicted time, and it is
+   stopped there (`_Budgeted`). After the pass, `pm_plan` predicts the passes still to come
+   (the PPPM law, pass p's variance v / (m s_p^2), v from the pass's points pooled over 8
+   neighbours), each as long as the first. It goes on if predicted faster than local
+   estimation by more than `TIE_MARGIN` (remaining seconds: what the pilots cost is spent
+   either way), local estimation taken at its largest need factor; else it stops.
+3. Otherwise local estimation's final run on the prepared run, with the target, stopping once
+   its reported SE meets it (checks after 8 batches, then every 4).
+4. Variance per photon at the quantity the target applies to: v = (SE / E)^2 x photons at the
+   points (E floored as the methods floor it) or the calculation surfaces' means; for local
+   estimation the stopping rule's own noise is in it (`noisy_worst_variance`: the median, over
+   draws, of the largest of the points' estimates at its first check's 7 degrees of freedom).
 
 What the target means: the SE the method reports. For local estimation that is its whole
 error (unbiased); the photon map's kernel bias (shrinking with its passes) is not in it.
 
 Everything measured is in `result.stats["automatic"]`: the pilots' numbers, the predicted photons
-and times, the choice and a one-sentence reason. The photon count is a function of the pilots'
-variances, i.e. of the seed; the method also depends on the measured times: on a shared machine
-two runs can choose differently where the methods are close (either is then near the better).
+and times, the choice and a one-sentence reason. The pilots' variances are functions of the seed;
+the method and local estimation's batch layout also depend on measured times: on a shared machine
+two runs can choose differently where the methods or layouts are close.
 """
 
 from __future__ import annotations
@@ -56,11 +52,12 @@ import numpy as np
 from .control import ForwardingControl
 from .scene import SceneError
 
-#: photons of each pilot (fewer when the settings' photon limit is small)
+#: photons of local estimation's first pilot (fewer when the settings' photon limit is small)
 PILOT_PHOTONS = 16_000
-#: local estimation's pilot batches (their wall time over their count times a batch)
+#: its batches (their wall time over their count times a batch)
 PILOT_BATCHES = 8
-# no target error is invented when none is set: the photon budget decides then (module doc, 3.)
+# no target error is invented when none is set: the photon budget decides then (accuracy per
+# second at the budget, `_pm_wins`)
 #: the pilots' "worst point": this quantile of the points' relative SE (see noisy_worst_variance)
 WORST_QUANTILE = 0.995
 #: local estimation is kept unless the photon map is predicted faster by more than this fraction
@@ -76,10 +73,14 @@ PM_ALPHA = 0.7
 
 METHODS = ("local_estimation", "photon_map")
 _NAME = {"local_estimation": "local estimation", "photon_map": "the photon map"}
-#: local estimation's second pilot: 2 batches of this many times the first pilot's batch
+#: local estimation's second pilot: SECOND_BATCHES batches of SECOND_SIZE x the first's photons
+#: (4: their mean variance against the first's had 1 degree of freedom a point with 2, and
+#: ranged 0.25 - 1.8 over three seeds on Sobolev's 21 points)
 SECOND_SIZE = 16
-#: the photon map's pilot may take at most this share of local estimation's predicted run (it
-#: is stopped there: its set-up alone is then too large a part of the run to win), or this long
+SECOND_BATCHES = 4
+#: the photon map's first pass may take at most this share of local estimation's optimistic
+#: time (it is stopped there, or not tried where tracing its photons alone would take longer):
+#: lost where local estimation wins, so it bounds what the choice costs
 PM_PILOT_SHARE = 0.25
 #: local estimation's need, as multiples of the pilot's prediction, its batch size is chosen for
 NEED_FACTORS = (1.0, 2.0, 4.0)
@@ -87,8 +88,6 @@ NEED_FACTORS = (1.0, 2.0, 4.0)
 TRACE_PROBE = 16_000
 #: draws of the stopping rule's noise (noisy_worst_variance)
 SIM_DRAWS = 33
-#: api.MAX_PHOTONS["local_estimation"] (not imported: the api imports this module)
-MAX_PHOTONS_LE = 50_000_000
 
 
 @dataclass(frozen=True)
@@ -375,13 +374,13 @@ def local_estimation_pilot(prepared, s, control, threads: int) -> Pilot:
 
 
 def refine_pilot(prepared, s, control, pilot: Pilot, first) -> tuple[Pilot, object, object]:
-    """Local estimation's second pilot stage: 2 batches of 16x the first size, whose time and
+    """Local estimation's second pilot stage: SECOND_BATCHES batches of 16x the first size, whose time and
     mean variance per photon (against the first stage's) give the batch law (`le_batch_seconds`,
     `le_variance`); their seed is the one the final run takes if it keeps that batch size (they
     are then its first two batches). Returns (the pilot, the stage's settings, its result)."""
     n_b = pilot.batch_photons[1]
-    st_b, r2 = _le_stage(prepared, control, n_b, 2, _pilot_seed(s.seed, 2))
-    t_b = r2.batch_seconds / 2
+    st_b, r2 = _le_stage(prepared, control, n_b, SECOND_BATCHES, _pilot_seed(s.seed, 2))
+    t_b = r2.batch_seconds / SECOND_BATCHES
     # the points' mean variance per photon at both sizes (the second has 1 degree of freedom per
     # point: only its mean over the points is used), clipped to 1/4 .. 4
     ratio = float(np.clip(_mean_variance(r2) / max(_mean_variance(first), 1e-300), 0.25, 4.0))
@@ -505,10 +504,10 @@ def calculate_automatic(scene, s, control, caster, start, calculate_method=None)
     le_api = dataclasses.replace(s, method="local_estimation", photons=pilot_photons(s.photons),
                                  extra={"batches": PILOT_BATCHES}, target_relative_error=None, time_limit_s=None)  # fmt: skip
     with PreparedLocalEstimation(scene, local_estimation_settings(le_api), control.stage(0.0, 0.05), caster) as prep:
-        le_pilot, first = local_estimation_pilot(prep, s, control.stage(0.0, 0.1), threads)
-        # local estimation at its most optimistic (a batch's time grows by its tracing alone):
-        # the photon map must beat that to be chosen
-        le_pred = predict(le_pilot, target, limits["local_estimation"])
+        le_pilot, first = local_estimation_pilot(prep, s, control.stage(0.0, 0.06), threads)
+        # its batch law at a second size, and the layout of its final run
+        le_pilot, st_b, r_b = refine_pilot(prep, s, control.stage(0.06, 0.1), le_pilot, first)
+        le_pred = le_plan(le_pilot, target, limits["local_estimation"], st_b.photons_per_batch, r_b.batches)
         pilots = {"local_estimation": le_pilot}
         preds = {"local_estimation": le_pred}
         # the photon map's first pass is its pilot, and the start of its final run
@@ -551,22 +550,17 @@ def calculate_automatic(scene, s, control, caster, start, calculate_method=None)
             except _Deadline:
                 pm_pilot_s = time.perf_counter() - pm_t0
                 note = (f"the photon map's first pass ran past {budget:.3g} s ({100 * PM_PILOT_SHARE:.0f} % of local "
-                        f"estimation's predicted {le_pred.seconds:.3g} s at best) and was stopped")  # fmt: skip
+                        f"estimation's predicted {le_pred.seconds:.3g} s) and was stopped")  # fmt: skip
             except _Abandon:
                 pass
             pm_s = time.perf_counter() - pm_t0
-        if pm_result is None:  # local estimation: its batch law measured at a second size, its layout
-            le_pilot, st_b, r_b = refine_pilot(prep, s, control.stage(0.1, 0.15), le_pilot, first)
-            pilots["local_estimation"] = le_pilot
-            le_pred = le_plan(le_pilot, target, limits["local_estimation"], st_b.photons_per_batch, r_b.batches)
-            preds["local_estimation"] = le_pred
         choice_s = (time.perf_counter() - t0) if pm_result is None else (pm_t0 - t0 + pm_pilot_s)
         if pm_result is not None:
             method, r = "photon_map", pm_result
             pm_pred = preds.get("photon_map")
             if pm_pred is None:  # its first pass already met the target (or the photon limit)
-                reason = (f"the photon map's first pass ({pm_s:.3g} s) already reached the target; local estimation "
-                          f"was predicted to need {le_pred.seconds:.3g} s more")  # fmt: skip
+                reason = (f"the photon map's run ended at its first pass ({pm_s:.3g} s, {r.stop_reason}); local "
+                          f"estimation was predicted to need {le_pred.seconds:.3g} s more")  # fmt: skip
             else:
                 reason = _reason("photon_map", le_pred, pm_pred, target)
             final_s = time.perf_counter() - pm_t0

@@ -190,8 +190,8 @@ def test_automatic_picks_runs_and_says_why(auto_runs):
     assert A._NAME[info["chosen"]] in info["reason"]
     le = info["pilots"]["local_estimation"]
     n0 = A.pilot_photons(4_000_000)
-    second = 2 * A.SECOND_SIZE * (n0 // A.PILOT_BATCHES)  # measured once local estimation goes on
-    assert le["photons"] == n0 + (second if r.method == "local_estimation" else 0) and le["variance_per_photon"] > 0.0
+    second = A.SECOND_BATCHES * A.SECOND_SIZE * (n0 // A.PILOT_BATCHES)
+    assert le["photons"] == n0 + second and le["variance_per_photon"] > 0.0
     assert set(info["predictions"]) <= {"local_estimation", "photon_map"}
     assert info["predictions"][r.method]["photons_needed"] > 0
     assert r.seed == 3 and r.seconds >= info["final_seconds"]
