@@ -517,7 +517,7 @@ def calculate_automatic(scene, s, control, caster, start, calculate_method=None)
         if lower > budget:
             note = (f"the photon map was not tried: its first pass alone (tracing {le_pilot.pass_photons:,} photons, "
                     f"at least {lower:.2g} s) would take more than {100 * PM_PILOT_SHARE:.0f} % of local estimation's "
-                    f"predicted {le_pred.seconds:.3g} s at best")  # fmt: skip
+                    f"predicted {le_pred.seconds:.3g} s")  # fmt: skip
         else:
             left = None if s.time_limit_s is None else max(float(s.time_limit_s) - (time.perf_counter() - start), 0.0)
             pm_api = CalculationSettings(
