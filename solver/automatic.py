@@ -10,15 +10,17 @@ pilot computes is thrown away that the final run could use:
    * Its first pilot: `PILOT_BATCHES` batches of `pilot_photons` / `PILOT_BATCHES` (own seed):
      variance per photon and the time of a batch; a timed photon trace (2 x `TRACE_PROBE`,
      every thread) gives the tracing rate.
-   * Its second pilot: `SECOND_BATCHES` batches of 16x the first size (a batch's time and mean
-     variance at a second size: `le_batch_seconds`, `le_variance`), seeded as the final run's
+   * Its second pilot (only where local estimation runs, after step 2): `SECOND_BATCHES`
+     batches of 16x the first size (a batch's time and mean variance at a second size:
+     `le_batch_seconds`, `le_variance`), seeded as the final run's
      if it keeps that size (they are then its first batches). Then its layout (`_le_layout`):
      the batch size of the least worst-case regret over needs of `NEED_FACTORS` x the
      prediction (measured needs were 2x to 6x the pilot's: a batch's variance is heavy-tailed
      where visibility culling re-weights), the photon limit 8x the prediction.
 2. The photon map's first pass is its pilot and the start of its final run (`checkpoint`, with
    local estimation's direct light handed over). It is not tried where tracing one pass alone
-   would take more than `PM_PILOT_SHARE` of local estimation's predicted time, and it is
+   would take more than `PM_PILOT_SHARE` of local estimation's optimistic time (the first
+   pilot's, a batch's time growing by its tracing alone), and it is
    stopped there (`_Budgeted`). After the pass, `pm_plan` predicts the passes still to come
    (the PPPM law, pass p's variance v / (m s_p^2), v from the pass's points pooled over 8
    neighbours), each as long as the first. It goes on if predicted faster than local
@@ -504,10 +506,11 @@ def calculate_automatic(scene, s, control, caster, start, calculate_method=None)
     le_api = dataclasses.replace(s, method="local_estimation", photons=pilot_photons(s.photons),
                                  extra={"batches": PILOT_BATCHES}, target_relative_error=None, time_limit_s=None)  # fmt: skip
     with PreparedLocalEstimation(scene, local_estimation_settings(le_api), control.stage(0.0, 0.05), caster) as prep:
-        le_pilot, first = local_estimation_pilot(prep, s, control.stage(0.0, 0.06), threads)
-        # its batch law at a second size, and the layout of its final run
-        le_pilot, st_b, r_b = refine_pilot(prep, s, control.stage(0.06, 0.1), le_pilot, first)
-        le_pred = le_plan(le_pilot, target, limits["local_estimation"], st_b.photons_per_batch, r_b.batches)
+        le_pilot, first = local_estimation_pilot(prep, s, control.stage(0.0, 0.1), threads)
+        # local estimation at its most optimistic (a batch's time grows by its tracing alone): the
+        # photon map is compared with it (its second pilot, the batch law at a second size, is
+        # measured only if it goes on: on the paper's room that saved 2 s of a 15 s run)
+        le_pred = predict(le_pilot, target, limits["local_estimation"])
         pilots = {"local_estimation": le_pilot}
         preds = {"local_estimation": le_pred}
         # the photon map's first pass is its pilot, and the start of its final run
@@ -517,7 +520,7 @@ def calculate_automatic(scene, s, control, caster, start, calculate_method=None)
         if lower > budget:
             note = (f"the photon map was not tried: its first pass alone (tracing {le_pilot.pass_photons:,} photons, "
                     f"at least {lower:.2g} s) would take more than {100 * PM_PILOT_SHARE:.0f} % of local estimation's "
-                    f"predicted {le_pred.seconds:.3g} s")  # fmt: skip
+                    f"predicted {le_pred.seconds:.3g} s at best")  # fmt: skip
         else:
             left = None if s.time_limit_s is None else max(float(s.time_limit_s) - (time.perf_counter() - start), 0.0)
             pm_api = CalculationSettings(
@@ -550,10 +553,15 @@ def calculate_automatic(scene, s, control, caster, start, calculate_method=None)
             except _Deadline:
                 pm_pilot_s = time.perf_counter() - pm_t0
                 note = (f"the photon map's first pass ran past {budget:.3g} s ({100 * PM_PILOT_SHARE:.0f} % of local "
-                        f"estimation's predicted {le_pred.seconds:.3g} s) and was stopped")  # fmt: skip
+                        f"estimation's predicted {le_pred.seconds:.3g} s at best) and was stopped")  # fmt: skip
             except _Abandon:
                 pass
             pm_s = time.perf_counter() - pm_t0
+        if pm_result is None:  # local estimation: its batch law at a second size, its layout
+            le_pilot, st_b, r_b = refine_pilot(prep, s, control.stage(0.1, 0.15), le_pilot, first)
+            pilots["local_estimation"] = le_pilot
+            le_pred = le_plan(le_pilot, target, limits["local_estimation"], st_b.photons_per_batch, r_b.batches)
+            preds["local_estimation"] = le_pred
         choice_s = (time.perf_counter() - t0) if pm_result is None else (pm_t0 - t0 + pm_pilot_s)
         if pm_result is not None:
             method, r = "photon_map", pm_result
