@@ -207,7 +207,7 @@ def _calculate(scene: Scene, s: CalculationSettings, control: RunControl, caster
     if s.method == "automatic":
         from .automatic import calculate_automatic
 
-        return calculate_automatic(scene, s, control, caster, start, _calculate)
+        return calculate_automatic(scene, s, control, caster, start)
     if s.method == "direct":
         d = direct_illuminance_at(
             caster, scene.points.positions_m, scene.points.normals, scene.luminaires, s.split_factor,

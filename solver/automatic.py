@@ -477,7 +477,7 @@ def _plain(v):
     return v
 
 
-def calculate_automatic(scene, s, control, caster, start, calculate_method=None):
+def calculate_automatic(scene, s, control, caster, start):
     """The API's method "automatic" (see the module docstring): local estimation's pilot on a
     prepared run, the photon map's first pass as its pilot, then the final run of the one
     predicted to finish first, going on from what its pilot did."""
@@ -577,10 +577,7 @@ def calculate_automatic(scene, s, control, caster, start, calculate_method=None)
             reason = _reason("local_estimation", le_pred, preds.get("photon_map"), target)
             reason = f"{note}; {reason}" if note else reason
             left = None if s.time_limit_s is None else max(float(s.time_limit_s) - (time.perf_counter() - start), 0.0)
-            final_api = dataclasses.replace(s, method=method, photons=int(le_pred.photons_limit),
-                                            extra={"batches": int(le_pred.extra.get("batches", 16))},
-                                            time_limit_s=left)  # fmt: skip
-            # batches of the chosen size with the target (the second pilot's, going on from its two)
+            # batches of the chosen size with the target (the second pilot's, going on from its batches)
             reuse = bool(le_pred.extra.get("reuse"))
             rule = {"min_batches": 8, "max_batches": int(le_pred.extra.get("batches", 16)),
                     "target_relative_error": target, "target_applies_to": s.target_applies_to, "time_limit_s": left}  # fmt: skip
@@ -589,7 +586,7 @@ def calculate_automatic(scene, s, control, caster, start, calculate_method=None)
                 **rule)  # fmt: skip
             t1 = time.perf_counter()
             le_r = prep.run(stage, control.stage(0.15, 1.0), t1, r_b.batch_values if reuse else None)
-            r = local_estimation_result(scene, dataclasses.replace(final_api, seed=s.seed), le_r, t1)
+            r = local_estimation_result(scene, s, le_r, t1)
             final_s = time.perf_counter() - t1
     stats = dict(r.stats)
     chosen_pred = preds.get(method)
