@@ -552,7 +552,7 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
     points}; their weighted means get their own standard errors (not the points' combined).
     `direct_lux`: the exact direct light at the points, computed before (the automatic method's
     local estimation pilot did), else computed here. `checkpoint(info)`: called after every pass
-    that does not end the run, with what the run has measured (the automatic method decides
+    from `min_passes` on that does not end the run, with what the run has measured (the automatic method decides
     there whether to go on; it raises to stop the run).
     """
     start = time.perf_counter()
