@@ -43,7 +43,7 @@ from scipy.spatial import cKDTree
 
 from .raytrace import RayCaster
 from .sampling import orthonormal_basis
-from .threads import block_share, map_blocks
+from .threads import block_share, in_background, map_blocks
 
 KERNELS = ("epanechnikov", "biweight")
 _POINTS_PER_CHUNK = 16_384
@@ -333,8 +333,12 @@ class PhotonMap:
         cos_tolerance: float = 0.9,
         workers: int = 2,
         check=None,
+        background: bool = False,
     ):
-        """`check`: called between chunks of queries (a RunControl's `check`: raises on cancel)."""
+        """`check`: called between chunks of queries (a RunControl's `check`: raises on cancel).
+        `background`: build the kd-tree (and the packed rows) on a background thread of the
+        `workers` pool (`threads.in_background`); what needs them waits for it, the kNN radii of a random
+        subsample (`knn_radius` with `rng`) do not (they build their own tree)."""
         if kernel not in KERNELS:
             raise ValueError(f"unknown kernel {kernel!r}; choose one of {', '.join(KERNELS)}")
         self.positions = np.ascontiguousarray(positions, np.float64)
@@ -346,16 +350,28 @@ class PhotonMap:
         self.tau = float(plane_tolerance)
         self.cos_tol = float(cos_tolerance)
         self.count = int(self.flux.size)
-        # one row per photon (position, normal, flux, batch): a single gather per neighbour
-        self.pack = np.concatenate(
-            [self.positions, self.normals, self.flux[:, None], self.batch[:, None].astype(np.float64)], axis=1
-        )
-        self.tree = (
-            cKDTree(self.positions, leafsize=32, balanced_tree=False, compact_nodes=False) if self.count else None
-        )
         self.neighbours_visited = 0
         self.workers = max(1, int(workers))
         self.check = check or (lambda: None)
+        self._built = in_background(self._build, self.workers if background else 1)
+
+    def _build(self):
+        """(the packed rows, the kd-tree): one row per photon (position, normal, flux, batch), so a
+        neighbour costs a single gather. The tree is the same whichever thread builds it."""
+        pack = np.concatenate(
+            [self.positions, self.normals, self.flux[:, None], self.batch[:, None].astype(np.float64)], axis=1
+        )
+        tree = cKDTree(self.positions, leafsize=32, balanced_tree=False, compact_nodes=False) if self.count else None
+        return pack, tree
+
+    @property
+    def pack(self) -> np.ndarray:
+        return self._built.result()[0]
+
+    @property
+    def tree(self) -> cKDTree | None:
+        """The kd-tree of the photons (waits for a background build)."""
+        return self._built.result()[1]
 
     # -- public ------------------------------------------------------------------------
     def knn_radius(

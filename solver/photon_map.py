@@ -56,6 +56,7 @@ gathering.
 
 from __future__ import annotations
 
+import threading
 import time
 import warnings
 from dataclasses import dataclass, field, fields, replace
@@ -63,7 +64,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .control import RunControl, control_or_default
+from .control import ForwardingControl, RunControl, control_or_default
 from .density import KERNELS, PhotonMap, SurfaceBoundary, probe_boundary
 from .direct import direct_illuminance_at
 from .final_gather import (
@@ -79,7 +80,7 @@ from .materials import LUMINANCE_WEIGHTS
 from .photon_tracer import Collisions, PhotonTracer, diffuse_emitters
 from .raytrace import RayCaster
 from .scene import Scene, SceneError
-from .threads import resolve_threads, together
+from .threads import in_background, resolve_threads
 
 VARIANTS = ("indirect", "global", "paper")
 STRATEGIES = ("count", "radius")
@@ -234,6 +235,14 @@ def _clock() -> tuple[float, float]:
     return time.perf_counter(), time.process_time()
 
 
+class _CheckOnly(ForwardingControl):
+    """A stage run in the background: cancel passes on, its progress is not shown (it would move
+    the bar back)."""
+
+    def report(self, fraction: float, message: str = "") -> None:
+        self.parent.check()
+
+
 def mean_free_path_m(scene: Scene) -> float:
     """4 V / S of the scene's bounding box and surfaces: the mean chord of an enclosure."""
     lo, hi = scene.surfaces.bounds_m()
@@ -303,12 +312,19 @@ class _Run:
         #: process CPU seconds per stage (all threads): cpu / wall is the cores a stage kept busy
         self.cpu = dict.fromkeys(self.times, 0.0)
         self.stats: dict = {"probe_rays": 0, "direct_pairs": 0}
+        #: stages run beside each other (`threads.in_background`): their timers and counters add up under it
+        self._lock = threading.Lock()
 
     def lap(self, stage: str, since: tuple[float, float]):
         """Add the wall and CPU time since `since` (a `_clock()`) to `stage`."""
         wall, cpu = _clock()
-        self.times[stage] += wall - since[0]
-        self.cpu[stage] += cpu - since[1]
+        with self._lock:
+            self.times[stage] += wall - since[0]
+            self.cpu[stage] += cpu - since[1]
+
+    def count(self, key: str, n: int):
+        with self._lock:
+            self.stats[key] = self.stats.get(key, 0) + int(n)
 
     def direct_at(self, positions, normals, control=None) -> np.ndarray:
         if positions.shape[0] == 0:
@@ -319,7 +335,7 @@ class _Run:
             surfaces=self.scene.surfaces,
         ).illuminance_lux
         self.lap("direct", t)
-        self.stats["direct_pairs"] += positions.shape[0] * len(self.scene.luminaires)
+        self.count("direct_pairs", positions.shape[0] * len(self.scene.luminaires))
         return d
 
     def photons_per_pass(self) -> int:
@@ -339,11 +355,13 @@ class _Run:
         return int(m - m % s.batches)
 
     def build_maps(self, col: Collisions, need_direct_map: bool, need_flux_map: bool = True) -> dict:
+        """The pass's maps; their kd-trees are built in the background (`PhotonMap(background=True)`):
+        the gather rays, the subsample radii and the boundary probes need only the photons."""
         s = self.s
         t = _clock()
         kw = {
             "kernel": s.kernel, "plane_tolerance": s.plane_tolerance, "cos_tolerance": s.cos_tolerance,
-            "workers": self.threads, "check": self.control.check,
+            "workers": self.threads, "check": self.control.check, "background": True,
         }  # fmt: skip
         useful = col.flux_lm > 0.0
         sel = useful & (col.bounce >= 1) if s.variant == "indirect" else useful
@@ -404,7 +422,7 @@ class _Run:
             directions=s.boundary_directions, open_probes=s.open_edge_probes,
         )  # fmt: skip
         self.lap("probes", t)
-        self.stats["probe_rays"] += b.rays
+        self.count("probe_rays", b.rays)
         return b
 
 
@@ -421,14 +439,19 @@ class _Site:
     #: neighbours counted in the random subsample that sets the radius (its noise ~1/sqrt)
     sample_k: int = 48
 
-    def estimate(self, run: _Run, pmap: PhotonMap, factor: float) -> np.ndarray:
-        """(N, batches) irradiance at the points for a pass with radius r_1 x factor."""
+    def prepare(self, run: _Run, pmap: PhotonMap, factor: float):
+        """The pass-1 radius and the boundary probes (each once): they need the map's photons, not
+        its kd-tree, so they run while that is built."""
         if self.r1 is None:
             # fixed points keep this radius for the whole run: a less noisy one is worth its cost
             self.r1 = run.first_radius(self.positions, self.normals, self.k, pmap, self.sample_k)
-        r = np.maximum(self.r1 * factor, run.r_min)
         if self.boundary is None:  # probed once, as far as the largest radius this site will use
-            self.boundary = run.probe(self.positions, self.normals, self.triangle, r)
+            self.boundary = run.probe(self.positions, self.normals, self.triangle, np.maximum(self.r1 * factor, run.r_min))
+
+    def estimate(self, run: _Run, pmap: PhotonMap, factor: float) -> np.ndarray:
+        """(N, batches) irradiance at the points for a pass with radius r_1 x factor."""
+        self.prepare(run, pmap, factor)
+        r = np.maximum(self.r1 * factor, run.r_min)
         t = _clock()
         beta = None
         if run.s.boundary_correction == "linear":
@@ -464,8 +487,9 @@ class _Gather:
         self.site: _Site | None = None
         self.hit_direct: np.ndarray | None = None
         #: pass 1's hits and radii: later passes' hits take the median radius of their nearest
-        #: same-surface pass-1 hits (the photon density per pass does not change)
-        self.radius_field: tuple | None = None
+        #: same-surface pass-1 hits (the photon density per pass does not change); [kd-tree (built
+        #: when a second pass first needs it: a one-pass run never does), positions, normals, r1]
+        self.radius_field: list | None = None
         run.lap("gather", t)
         run.stats.update(records=int(self.records.size), gather_side=self.side)
 
@@ -490,7 +514,7 @@ class _Gather:
                 luminaires=run.scene.luminaires,
             )  # fmt: skip
         run.lap("gather", t)
-        run.stats["gather_rays"] = run.stats.get("gather_rays", 0) + self.hits.rays
+        run.count("gather_rays", self.hits.rays)
         self.site = _Site(self.hits.position_m, self.hits.normal, self.hits.triangle, s.photons_per_kernel, sample_k=12)
         if s.variant == "indirect":
             self.hit_direct = run.direct_at(self.hits.position_m, self.hits.normal, control)
@@ -502,7 +526,9 @@ class _Gather:
             self.site.r1 = self._radius_from_field(self.site.positions, self.site.normals, pmap)
 
     def _radius_from_field(self, positions, normals, pmap: PhotonMap) -> np.ndarray:
-        tree, nrm, r1 = self.radius_field
+        if self.radius_field[0] is None:
+            self.radius_field[0] = cKDTree(self.radius_field[1])
+        tree, _, nrm, r1 = self.radius_field
         k = int(min(8, r1.size))
         _, idx = tree.query(positions, k=k, workers=self.run.threads)
         idx = idx.reshape(positions.shape[0], k)
@@ -516,14 +542,19 @@ class _Gather:
             r[missing] = self.run.first_radius(positions[missing], normals[missing], self.run.s.photons_per_kernel, pmap)
         return r
 
+    def prepare(self, pmap: PhotonMap, factor: float):
+        """The hits' radii (and pass 1's radius field) and boundary probes: no kd-tree of the map needed."""
+        # refreshed rays: the pass's own kNN radius (times the PPPM factor); fixed rays: pass 1's
+        fresh = self.site.r1 is None
+        self.site.prepare(self.run, pmap, factor)
+        if fresh and self.run.s.strategy == "count":
+            self.radius_field = [None, self.site.positions, self.site.normals, self.site.r1]
+
     def estimate(self, pmap: PhotonMap, factor: float):
         """Per-batch reflected illuminance at the records (R, B) and the pass's rho E per cell."""
         h = self.hits
-        # refreshed rays: the pass's own kNN radius (times the PPPM factor); fixed rays: pass 1's
-        fresh = self.site.r1 is None
+        self.prepare(pmap, factor)
         e = self.site.estimate(self.run, pmap, factor)
-        if fresh and self.run.s.strategy == "count":
-            self.radius_field = (cKDTree(self.site.positions), self.site.normals, self.site.r1)
         if self.hit_direct is not None:
             e = e + self.hit_direct[:, None]
         if self.run.plain:
@@ -559,6 +590,7 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
     n_pts = pts.count if gather else 0
     # --- fixed parts: direct light at the points, the cache, estimation sites ---------------
     direct_x = np.zeros(n_pts)
+    direct_job = None
     on_surf_x = np.zeros(n_pts, bool)
     sites: dict[str, _Site] = {}
     g = None
@@ -574,11 +606,11 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
                     pts.positions_m[sel], pts.normals[sel], np.full(sel.size, -1), s.photons_per_kernel_points
                 )
             g = _Gather(run, control)
-        else:  # independent stages (the cache has a random stream of its own): at once
-            direct_x, g = together(
-                [lambda: run.direct_at(pts.positions_m, pts.normals, control.stage(0.0, 0.05)),
-                 lambda: _Gather(run, control)], run.threads,
-            )  # fmt: skip
+        else:
+            g = _Gather(run, control)
+            # exact direct light at the points: needed only when pass 1 is summed up, so it runs in
+            # the background and the pilot's and pass 1's photons queue behind it (`threads.in_background`)
+            direct_job = in_background(lambda: run.direct_at(pts.positions_m, pts.normals, _CheckOnly(control)), run.threads)
         control.report(0.08, "final gather set-up")
     surf_direct = None
     if surface is not None:
@@ -620,23 +652,29 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
             control=sub.stage(0.0, 0.5),
         )  # fmt: skip
         run.lap("trace", t)
-        def build(col=col):
-            return run.build_maps(col, need_direct_map="points" in sites, need_flux_map=surface is not None)
-
-        # the kd-trees and the pass's gather rays do not need each other: at once
-        maps, cast = together([build, lambda sub=sub: g.cast(sub.stage(0.5, 0.6))], run.threads) if gather else (
-            build(), False)  # fmt: skip
+        # the kd-trees are built in the background; meanwhile the pass's gather rays, their radii
+        # (from a subsample's own tree) and the boundary probes, which need only the photons
+        maps = run.build_maps(col, need_direct_map="points" in sites, need_flux_map=surface is not None)
+        cast = g.cast(sub.stage(0.5, 0.6)) if gather else False
         stats["escaped_lm_per_batch"] = round(col.escaped_lm / B, 6)
-        del col, build
+        del col
         stats.setdefault("map_photons_per_pass", (maps["main"] if run.plain else maps["emitters"]).count)
         f = float(factors[p])
-        sub.report(0.6, "density estimation")
         if gather:
             gmap = maps["main"] if run.plain else maps["emitters"]
             if cast:
                 g.fit_radius(gmap)
+            g.prepare(gmap, f)
+        if "points" in sites:
+            sites["points"].prepare(run, maps["primary"], f)
+        if surface is not None:
+            sites["surface"].prepare(run, maps["main"], f)
+        sub.report(0.6, "density estimation")
+        if gather:
             g_b, cell = g.estimate(gmap, f)  # (R, B), (R, C)
             sub.report(0.9, "final gathering")
+            if direct_job is not None:
+                direct_x, direct_job = direct_job.result(), None
             refl_b = g.cache.weights @ g_b  # (P, B)
             dir_b = np.repeat(direct_x[:, None], B, axis=1)
             if "points" in sites:

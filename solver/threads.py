@@ -14,6 +14,11 @@ and `THREADPOOL_LIMITS` is False.
 returns their results in order; inside such a piece `in_block()` is True and the ray caster
 slices its batches only over the piece's share of the threads (`block_share`: 1 when there are
 as many pieces as threads; no oversubscription of the cores).
+
+`in_background` runs one piece in the background on the same pool (a kd-tree build, the direct light):
+the caller goes on, and the pieces it then hands to `map_blocks` queue behind it, so the core the
+background piece leaves free takes them; its result is fetched with `.result()`. With one
+thread it runs at once, in the caller (the order of the 1-thread run is unchanged).
 """
 
 from __future__ import annotations
@@ -139,6 +144,42 @@ def map_blocks(fn, items, threads: int) -> list:
     return [f.result() for f in futures]
 
 
+class _Done:
+    """The outcome of a piece run at once (`in_background` with one thread): `.result()` like a future's."""
+
+    def __init__(self, fn):
+        self._value = self._error = None
+        try:
+            self._value = fn()
+        except BaseException as e:  # kept for `.result()`, as a future would
+            self._error = e
+
+    def result(self):
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+
+def in_background(fn, threads: int):
+    """Run fn() (no arguments) as one piece of `map_blocks` work in the background, on up to
+    `threads` threads' pool: returns an object whose `.result()` waits for it and gives its result
+    (or raises its exception). With one thread, or inside a piece already: run now, here.
+
+    For a stage the next ones do not need at once (with its own random stream, or none): the
+    pieces submitted after it queue behind it on the pool, so no core idles while it runs."""
+    if int(threads) <= 1 or in_block():
+        return _Done(fn)
+
+    def run():
+        _LOCAL.share = 1
+        try:
+            return fn()
+        finally:
+            _LOCAL.share = 0
+
+    return shared_pool("blocks", int(threads)).submit(run)
+
+
 def together(functions, threads: int) -> list:
     """Call independent functions (no arguments) at once, on up to `threads` threads: their
     results in order. For stages that do not need each other (each with its own random stream)."""
@@ -146,6 +187,6 @@ def together(functions, threads: int) -> list:
 
 
 __all__ = [
-    "THREADPOOL_LIMITS", "block_share", "in_block", "limit_threads", "map_blocks", "resolve_threads", "together",
-    "with_thread_limit",
+    "THREADPOOL_LIMITS", "block_share", "in_background", "in_block", "limit_threads", "map_blocks", "resolve_threads",
+    "together", "with_thread_limit",
 ]
