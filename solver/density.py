@@ -36,6 +36,7 @@ neighbours) arrays stay bounded (~100 MB).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -358,10 +359,12 @@ class PhotonMap:
     def _build(self):
         """(the packed rows, the kd-tree): one row per photon (position, normal, flux, batch), so a
         neighbour costs a single gather. The tree is the same whichever thread builds it."""
+        t = time.perf_counter()
         pack = np.concatenate(
             [self.positions, self.normals, self.flux[:, None], self.batch[:, None].astype(np.float64)], axis=1
         )
         tree = cKDTree(self.positions, leafsize=32, balanced_tree=False, compact_nodes=False) if self.count else None
+        self._build_s = time.perf_counter() - t
         return pack, tree
 
     @property
@@ -372,6 +375,12 @@ class PhotonMap:
     def tree(self) -> cKDTree | None:
         """The kd-tree of the photons (waits for a background build)."""
         return self._built.result()[1]
+
+    @property
+    def build_seconds(self) -> float:
+        """Wall seconds the packed rows and the kd-tree took to build, on whichever thread (waits)."""
+        self._built.result()
+        return self._build_s
 
     # -- public ------------------------------------------------------------------------
     def knn_radius(

@@ -280,6 +280,8 @@ class _Run:
         if caster is None or caster.threads != self.threads or caster.triangle_count != scene.surfaces.count:
             caster = RayCaster(scene.surfaces.triangles_m, threads=self.threads)
         self.caster = caster
+        # the scene's mean free path (areas, bounds) beside the tracer's set-up (normals): independent
+        mfp = in_background(lambda: mean_free_path_m(scene), self.threads)
         self.tracer = PhotonTracer(
             scene.surfaces, self.caster, threads=self.threads, weight_floor=s.weight_floor, qmc_bounces=int(s.qmc_bounces)
         )
@@ -305,7 +307,7 @@ class _Run:
         self.gather_rng = np.random.default_rng(self.streams[1])
         self.probe_rng = np.random.default_rng(self.streams[2])
         self.radius_rng = np.random.default_rng(self.streams[4])
-        self.mfp = mean_free_path_m(scene)
+        self.mfp = mfp.result()
         self.r_cap = s.max_radius_m if s.max_radius_m is not None else 0.1 * self.mfp
         self.r_min = 20.0 * self.caster.epsilon_m
         self.times = {"direct": 0.0, "gather": 0.0, "trace": 0.0, "maps": 0.0, "density": 0.0, "probes": 0.0}
@@ -365,6 +367,8 @@ class _Run:
         }  # fmt: skip
         useful = col.flux_lm > 0.0
         sel = useful & (col.bounce >= 1) if s.variant == "indirect" else useful
+        if sel.all():  # every collision: the arrays themselves (no copies on the critical path)
+            sel = slice(None)
         maps = {}
         if self.plain or need_flux_map:  # the arriving flux (irradiance); else only the emitters
             maps["main"] = PhotonMap(col.position_m[sel], col.normal[sel], col.flux_lm[sel], col.batch[sel], s.batches, **kw)
@@ -491,7 +495,8 @@ class _Gather:
         #: when a second pass first needs it: a one-pass run never does), positions, normals, r1]
         self.radius_field: list | None = None
         run.lap("gather", t)
-        run.stats.update(records=int(self.records.size), gather_side=self.side)
+        with run._lock:
+            run.stats.update(records=int(self.records.size), gather_side=self.side)
 
     def cast(self, control) -> bool:
         """New gather rays (every pass with `gather_refresh`, else once; False: none cast). Needs
@@ -590,7 +595,7 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
     n_pts = pts.count if gather else 0
     # --- fixed parts: direct light at the points, the cache, estimation sites ---------------
     direct_x = np.zeros(n_pts)
-    direct_job = None
+    direct_job = gather_job = None
     on_surf_x = np.zeros(n_pts, bool)
     sites: dict[str, _Site] = {}
     g = None
@@ -607,9 +612,10 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
                 )
             g = _Gather(run, control)
         else:
-            g = _Gather(run, control)
-            # exact direct light at the points: needed only when pass 1 is summed up, so it runs in
-            # the background and the pilot's and pass 1's photons queue behind it (`threads.in_background`)
+            # the cache (its own random stream) and the exact direct light at the points (needed
+            # only when pass 1 is summed up) in the background: the pilot, then pass 1's photons,
+            # queue behind them on the cores they leave free (`threads.in_background`)
+            gather_job = in_background(lambda: _Gather(run, control), run.threads)
             direct_job = in_background(lambda: run.direct_at(pts.positions_m, pts.normals, _CheckOnly(control)), run.threads)
         control.report(0.08, "final gather set-up")
     surf_direct = None
@@ -620,6 +626,8 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
             surf_direct = run.direct_at(surf_pos, surf_nrm, control.stage(0.05, 0.1))
     control.report(0.1, "photon passes")
     m = run.photons_per_pass()
+    if gather_job is not None:
+        g = gather_job.result()
     # whole passes of equal size that add up to (about) the photons asked for
     max_passes = max(1, int(round(int(s.photons) / m)))
     per_batch = max(1, int(s.photons) // (max_passes * B))
@@ -701,6 +709,8 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
                 acc["savg"][k] += float(v.mean())
                 acc["savg_var"][k] += float(v.var(ddof=1)) / B
         passes = p + 1
+        # the kd-tree builds (beside the gather rays, radii and probes on 2+ threads; in "maps" on one)
+        stats["kd_tree_s"] = round(stats.get("kd_tree_s", 0.0) + sum(pm.build_seconds for pm in maps.values()), 3)
         stats["neighbours"] = stats.get("neighbours", 0) + sum(pm.neighbours_visited for pm in maps.values())
         sub.report(1.0, f"photon maps: {passes * m:,} photons")
         if passes < min(s.min_passes, max_passes):
