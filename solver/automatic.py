@@ -197,7 +197,13 @@ def _whole_batches(n: float) -> int:
 def _le_layout(pilot: Pilot, target: float, limit: int, reuse: tuple[int, int] | None = None) -> Prediction:
     """Local estimation's batch layout for `target` (see `predict`); `reuse` = (photons per batch,
     batches done): a further candidate size whose done batches are saved (`le_plan`)."""
-    grid = np.unique(np.geomspace(max(pilot.batch_photons[0], 100), max(limit // 8, 200), 64).astype(int))
+    # no batch smaller than the second pilot's: a small batch's estimate is heavy-tailed, so its
+    # pilot's variance is low (Sobolev: the 32,000-photon batches' mean variance per photon came
+    # out 1.3-4x the 2,000-photon batches' over 4 seeds), and a layout of small batches then runs
+    # far past its need at a high cost per batch (264 batches of 2,000 photons: 13.8 s, where the
+    # fixed run took 2.0 s)
+    lo = max(pilot.batch_photons[-1] if pilot.batch_photons else 100, 100)
+    grid = np.unique(np.geomspace(min(lo, max(limit // 8, 200)), max(limit // 8, 200), 64).astype(int))
     saved = np.zeros(grid.size)
     if reuse is not None and reuse[0] <= limit // 8:
         grid = np.append(grid, int(reuse[0]))

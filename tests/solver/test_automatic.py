@@ -50,7 +50,7 @@ def test_le_prediction_is_the_least_regret_batch_layout():
         b = max(8, math.ceil(f * A.le_variance(p, n) / (t**2 * n)))
         return (8 + 4 * math.ceil((b - 8) / 4)) * A.le_batch_seconds(p, n)
 
-    grid = np.unique(np.geomspace(2000, LIMITS["local_estimation"] // 8, 64).astype(int))
+    grid = np.unique(np.geomspace(32_000, LIMITS["local_estimation"] // 8, 64).astype(int))  # from the 2nd size
     best = {f: min(cost(n, f) for n in grid) for f in A.NEED_FACTORS}
     regret = {int(n): max(cost(n, f) / best[f] for f in A.NEED_FACTORS) for n in grid}
     assert regret[n_b] <= min(regret.values()) * (1 + 1e-9)
@@ -73,7 +73,7 @@ def test_le_plan_keeps_the_second_pilot_size_where_its_done_batches_make_it_the_
 
     for done in (2, 7):
         plan = A.le_plan(p, t, lim, 32_000, done)
-        grid = [(int(n), 0) for n in np.unique(np.geomspace(2000, lim // 8, 64).astype(int))] + [(32_000, done)]
+        grid = [(int(n), 0) for n in np.unique(np.geomspace(32_000, lim // 8, 64).astype(int))] + [(32_000, done)]
         best = {f: min(cost(n, f, d) for n, d in grid) for f in A.NEED_FACTORS}
         regret = {(n, d): max(cost(n, f, d) / best[f] for f in A.NEED_FACTORS) for n, d in grid}
         pick = min(regret, key=regret.get)
