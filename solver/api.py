@@ -151,16 +151,23 @@ def local_estimation_settings(s: CalculationSettings):
     )
 
 
-def local_estimation_result(scene: Scene, s: CalculationSettings, r, start: float) -> CalculationResult:
-    """The API's result of a local estimation run `r`, with each calculation surface's mean and
-    the SE of that mean (from the independent batches: the points' errors are correlated, so it is
-    not the per-point SE over sqrt(points))."""
+def surface_means(scene: Scene, r) -> dict:
+    """{calculation surface: {"mean": E_avg lx, "standard_error": lx}} of a local estimation run
+    (the SE of each mean from the independent batches)."""
     means = {}
     for k, name in enumerate(scene.points.surface_names):
         on = scene.points.surface_id == k
         if np.any(on):
-            w = on.astype(np.float64)
-            means[name] = {"mean": float(r.illuminance_lux[on].mean()), "standard_error": r.standard_error_of(w)}
+            means[name] = {"mean": float(r.illuminance_lux[on].mean()),
+                           "standard_error": r.standard_error_of(on.astype(np.float64))}  # fmt: skip
+    return means
+
+
+def local_estimation_result(scene: Scene, s: CalculationSettings, r, start: float) -> CalculationResult:
+    """The API's result of a local estimation run `r`, with each calculation surface's mean and
+    the SE of that mean (from the independent batches: the points' errors are correlated, so it is
+    not the per-point SE over sqrt(points))."""
+    means = surface_means(scene, r)
     return CalculationResult(
         r.illuminance_lux, r.direct_lux, r.standard_error_lux, "local_estimation", r.photons, s.seed,
         time.perf_counter() - start, r.stop_reason,

@@ -417,20 +417,15 @@ def trace_seconds_per_photon(scene, s, caster) -> float:
 
 
 def _surface_means(scene, r) -> dict:
-    means = {}
-    for k, name in enumerate(scene.points.surface_names):
-        on = scene.points.surface_id == k
-        if np.any(on):
-            means[name] = {"mean": float(r.illuminance_lux[on].mean()),
-                           "standard_error": r.standard_error_of(on.astype(np.float64))}  # fmt: skip
-    return means
+    from .api import surface_means  # the api imports this module
+
+    return surface_means(scene, r)
 
 
 def _mean_variance(result) -> float:
     """Mean over the points of (SE / E)^2 x photons (E floored as the methods floor it)."""
-    e = result.illuminance_lux
-    rel = result.standard_error_lux / np.maximum(e, 1e-3 * max(float(np.mean(e)), 1e-30))
-    return float(np.mean(rel**2)) * result.photons
+    v = variances_per_photon(result.illuminance_lux, result.standard_error_lux, result.photons, "points")
+    return float(np.mean(v))
 
 
 def le_plan(pilot: Pilot, target: float | None, limit: int, reuse_photons: int, reuse_batches: int) -> Prediction:
