@@ -84,8 +84,14 @@ SECOND_BATCHES = 4
 #: time (it is stopped there, or not tried where tracing its photons alone would take longer):
 #: lost where local estimation wins, so it bounds what the choice costs
 PM_PILOT_SHARE = 0.25
-#: local estimation's need, as multiples of the pilot's prediction, its batch size is chosen for
-NEED_FACTORS = (1.0, 2.0, 4.0)
+#: local estimation's need, as multiples of the pilot's prediction, its batch size is chosen for:
+#: the needs of the fixed runs were 0.2x to 3x the pilot's on Sobolev's 21 points (9 seeds; a
+#: rare large term in 8 small batches makes the worst point's variance high) and 2x to 6x on
+#: the room and the office floor
+NEED_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
+#: local estimation's time is predicted at this need factor (the photon map is compared with it
+#: at the largest; its pass's least cost, with the time at the pilot's need, factor 1)
+PREDICT_FACTOR = 2.0
 #: photons (x 2 batches) of the timed photon trace
 TRACE_PROBE = 16_000
 #: draws of the stopping rule's noise (noisy_worst_variance)
@@ -103,7 +109,8 @@ class Pilot:
     fixed_s: float
     #: seconds per photon traced (local estimation: the photon map pilot's trace and map time)
     per_photon_s: float
-    #: the photon map's cost of a pass apart from its photons (density, gather, probes), s
+    #: the photon map's cost of a pass apart from its photons (local estimation's pilot: the
+    #: least of it, the kd-tree of a pass's hits, timed), s
     per_pass_s: float
     #: (relative SE)^2 x photons at the worst point or surface mean (the target's quantity)
     variance_per_photon: float
@@ -217,7 +224,7 @@ def _le_layout(pilot: Pilot, target: float, limit: int, reuse: tuple[int, int] |
 
     costs = np.array([(batches_for(f) - saved) * t_n for f in NEED_FACTORS])  # (factors, grid)
     regret = np.max(costs / np.maximum(costs.min(axis=1, keepdims=True), 1e-300), axis=0)
-    mid = len(NEED_FACTORS) // 2
+    mid = NEED_FACTORS.index(PREDICT_FACTOR)
     k = int(np.argmin(regret + 1e-9 * costs[mid] / max(costs.max(), 1e-300)))
     n_b = int(grid[k])
     b = int(batches_for(1.0)[k])
@@ -225,7 +232,8 @@ def _le_layout(pilot: Pilot, target: float, limit: int, reuse: tuple[int, int] |
     batches = max(2, min(max(16, int(LE_LIMIT_FACTOR * b)), limit // n_b))
     err = math.sqrt(le_variance(pilot, n_b) / need)
     # the time at the largest need factor: what the photon map must beat (the measured needs)
-    extra = {"batches": batches, "seconds_high": pilot.fixed_s + float(costs[-1, k])}
+    extra = {"batches": batches, "seconds_high": pilot.fixed_s + float(costs[-1, k]),
+             "seconds_at_need": pilot.fixed_s + float(costs[NEED_FACTORS.index(1.0), k])}  # fmt: skip
     extra |= {"reuse": True} if saved[k] > 0 else {}
     return Prediction(pilot.method, batches * n_b, need, pilot.fixed_s + float(costs[mid, k]), err, need <= limit, extra)
 
@@ -371,12 +379,13 @@ def local_estimation_pilot(prepared, s, control, threads: int) -> Pilot:
     worst = float(np.sqrt(np.quantile(v_k, WORST_QUANTILE) / max(r.photons, 1))) if v_k.size else 0.0
     v = noisy_worst_variance(v_k, 7, s.seed)
     # tracing throughput, timed on its own with every thread (the small batches' own tracing
-    # times are mostly their per-call set-up: 64 us a photon on the office floor)
-    trace_s = trace_seconds_per_photon(prepared.scene, s, prepared.caster)
+    # times are mostly their per-call set-up: 64 us a photon on the office floor), and the
+    # photon map's kd-tree of a pass
+    pass_photons = int(PM_HITS_PER_PASS / max(r.collisions / max(r.photons, 1), 1e-3))
+    trace_s, kd_s = trace_probe(prepared.scene, s, prepared.caster, PM_HITS_PER_PASS)
     n_b = SECOND_SIZE * n_a
     return Pilot(
-        "local_estimation", r.photons, r.seconds, 0.0, trace_s, 0.0, v, worst,
-        int(PM_HITS_PER_PASS / max(r.collisions / max(r.photons, 1), 1e-3)),
+        "local_estimation", r.photons, r.seconds, 0.0, trace_s, kd_s, v, worst, pass_photons,
         (n_a, n_b), (t_a, t_a + trace_s * (n_b - n_a)), 1.0,
     ), r  # fmt: skip
 
@@ -393,27 +402,47 @@ def refine_pilot(prepared, s, control, pilot: Pilot, first) -> tuple[Pilot, obje
     # point: only its mean over the points is used), clipped to 1/4 .. 4
     ratio = float(np.clip(_mean_variance(r2) / max(_mean_variance(first), 1e-300), 0.25, 4.0))
     # a batch's growth per photon beyond the second size: the measured slope between the two sizes
-    # where below the timed trace (the probe's 2 x 16,000 photons carry per-call set-up: 7.5 us a
-    # photon on the office floor against a slope of 3 us, which a 486,000-photon batch then kept)
+    # (a batch traces its photons and pairs their collisions: 3 us a photon on the office floor,
+    # which a 486,000-photon batch then kept), at least the tracing rate
     n_a, t_a = pilot.batch_photons[0], pilot.batch_seconds[0]
-    slope = max((t_b - t_a) / max(n_b - n_a, 1), 0.25 * pilot.per_photon_s)
+    slope = max((t_b - t_a) / max(n_b - n_a, 1), pilot.per_photon_s)
     refined = dataclasses.replace(pilot, photons=pilot.photons + r2.photons, seconds=pilot.seconds + r2.seconds,
-                                  per_photon_s=min(pilot.per_photon_s, slope), batch_seconds=(t_a, t_b),
+                                  per_photon_s=slope, batch_seconds=(t_a, t_b),
                                   variance_ratio=ratio)  # fmt: skip
     return refined, st_b, r2
 
 
-def trace_seconds_per_photon(scene, s, caster) -> float:
-    """Seconds per photon of the photon tracer on this scene, every thread (2 x TRACE_PROBE
-    photons, timed): the least a local estimation batch grows by per photon, and a photon map
-    pass's least cost."""
+def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float]:
+    """(seconds per photon of the photon tracer on this scene, every thread; seconds of the kd-tree
+    of a photon map pass's `hits_per_pass` hits), timed: the least a local estimation batch grows
+    by per photon, and with the kd-tree a photon map pass's least cost.
+
+    The rate is the slope between traces of 2 x TRACE_PROBE / 4 and 2 x TRACE_PROBE photons: one
+    trace's time over its photons carries its per-call set-up (3x the rate on the paper's room,
+    5x on the office floor, where a pass of 750,000-980,000 photons traced at 0.8 us a photon).
+    The kd-tree (built as the photon map builds its own) is timed on the second trace's hits and
+    scaled by n log n: on Sobolev's planes (10 hits a photon) it is more of a pass than the trace."""
+    from scipy.spatial import cKDTree
+
     from .photon_tracer import PhotonTracer
     from .threads import resolve_threads
 
     tracer = PhotonTracer(scene.surfaces, caster, threads=resolve_threads(s.threads), qmc_bounces=8)
+    small = TRACE_PROBE // 4
     t0 = time.perf_counter()
-    tracer.trace(scene.luminaires, TRACE_PROBE, seed=_pilot_seed(s.seed, 3), batches=2)
-    return (time.perf_counter() - t0) / (2 * TRACE_PROBE)
+    tracer.trace(scene.luminaires, small, seed=_pilot_seed(s.seed, 3), batches=2)
+    t1 = time.perf_counter()
+    col = tracer.trace(scene.luminaires, TRACE_PROBE, seed=_pilot_seed(s.seed, 4), batches=2)
+    t2 = time.perf_counter()
+    rate = max(((t2 - t1) - (t1 - t0)) / (2 * (TRACE_PROBE - small)), 0.25 * (t2 - t1) / (2 * TRACE_PROBE))
+    h = int(col.position_m.shape[0])
+    if h < 2:
+        return rate, 0.0
+    t3 = time.perf_counter()
+    cKDTree(col.position_m, leafsize=32, balanced_tree=False, compact_nodes=False)  # as density.PhotonMap
+    kd = time.perf_counter() - t3
+    big = max(int(hits_per_pass), h)
+    return rate, kd * (big / h) * math.log(big) / math.log(h)
 
 
 def _surface_means(scene, r) -> dict:
@@ -515,13 +544,15 @@ def calculate_automatic(scene, s, control, caster, start):
         pilots = {"local_estimation": le_pilot}
         preds = {"local_estimation": le_pred}
         # the photon map's first pass is its pilot, and the start of its final run
-        lower = le_pilot.pass_photons * le_pilot.per_photon_s  # it traces at least a pass of photons
+        # its first pass's least cost: tracing a pass of photons and the kd-tree of their hits
+        lower = le_pilot.pass_photons * le_pilot.per_photon_s + le_pilot.per_pass_s
+        at_need = float(le_pred.extra.get("seconds_at_need", le_pred.seconds))
         budget = PM_PILOT_SHARE * le_pred.seconds
         pm_result, note, pm_pilot_s = None, "", 0.0
-        if lower > budget:
-            note = (f"the photon map was not tried: its first pass alone (tracing {le_pilot.pass_photons:,} photons, "
-                    f"at least {lower:.2g} s) would take more than {100 * PM_PILOT_SHARE:.0f} % of local estimation's "
-                    f"predicted {le_pred.seconds:.3g} s at best")  # fmt: skip
+        if lower > PM_PILOT_SHARE * at_need:
+            note = (f"the photon map was not tried: its first pass alone (tracing {le_pilot.pass_photons:,} photons "
+                    f"and the kd-tree of their hits, at least {lower:.2g} s) would take more than "
+                    f"{100 * PM_PILOT_SHARE:.0f} % of local estimation's {at_need:.3g} s at the pilot's need")  # fmt: skip
         else:
             left = None if s.time_limit_s is None else max(float(s.time_limit_s) - (time.perf_counter() - start), 0.0)
             pm_api = CalculationSettings(

@@ -432,13 +432,23 @@ class _ReflectedEstimator:
         """
         x, nx = self.x[lo:hi], self.nx[lo:hi]
         b = hi - lo
-        if cull is not None:
-            index, weight = cull.select(lo, hi, rng)
+        index, weight = cull.select(lo, hi, rng) if cull is not None else (None, 1.0)
+        pool = a.size if index is None else index.size
+        if m < pool:
+            # One subset for this block, systematic along the collisions (sorted by visibility key
+            # when culled: stratified in space): a random start in [0, pool / m), then every
+            # (pool / m)-th, so each collision is in it with probability m / pool exactly and
+            # carries pool / m: unbiased. The picks increase, so gathering them streams through
+            # memory, where m random draws were a gather from the whole pool (and, culled, a copy
+            # of the block's whole pool first): Sobolev's 21 points, a block each, 21 x 762,000
+            # collisions, most of a 256,000-photon batch's 5.5 s.
+            step = pool / m
+            pick = np.floor(rng.random() * step + np.arange(m) * step).astype(np.int64)
+            if index is not None:
+                pick, weight = index[pick], weight[pick]
+            y, ny, a = y[pick], ny[pick], a[pick] * (weight * step)
+        elif index is not None:
             y, ny, a = y[index], ny[index], a[index] * weight
-        pool = a.size
-        if m < pool:  # one random subset for this block of points, re-weighted
-            j = rng.integers(0, pool, size=m)
-            y, ny, a = y[j], ny[j], a[j] * (pool / m)
         if self.s.roulette > 0.0 and a.size > 4 * _PILOT:
             y, ny, a = self._cull_far(x, nx, y, ny, a, rng)
         if a.size == 0:

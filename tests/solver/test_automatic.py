@@ -34,7 +34,7 @@ def test_le_prediction_is_the_least_regret_batch_layout():
     """SE^2 = v(n) / N: B(n, f) = f v(n) / (t^2 n) batches (at least 8, then steps of 4: the run's
     checks) for a need f x the prediction, each of the batch time t(n) (the power law through the two
     measured sizes); the batch size is the one of the least worst-case regret over NEED_FACTORS
-    (checked here against a plain loop), the time is at the middle factor, the limit 8x the need."""
+    (checked here against a plain loop), the time is at PREDICT_FACTOR, the limit 8x the need."""
     p = _le(v=2.0)
     t = 0.005
     pred = A.predict(p, t, LIMITS["local_estimation"])
@@ -54,7 +54,7 @@ def test_le_prediction_is_the_least_regret_batch_layout():
     best = {f: min(cost(n, f) for n in grid) for f in A.NEED_FACTORS}
     regret = {int(n): max(cost(n, f) / best[f] for f in A.NEED_FACTORS) for n in grid}
     assert regret[n_b] <= min(regret.values()) * (1 + 1e-9)
-    assert pred.seconds == pytest.approx(0.2 + cost(n_b, A.NEED_FACTORS[1]), rel=1e-9)
+    assert pred.seconds == pytest.approx(0.2 + cost(n_b, A.PREDICT_FACTOR), rel=1e-9)
     # never below the second size's time plus the photons' tracing (timing noise at the two sizes)
     noisy = _le(t_a=0.05, t_b=0.04)
     assert A.le_batch_seconds(noisy, 132_000) == pytest.approx(0.04 + 5e-6 * 100_000)
@@ -79,7 +79,7 @@ def test_le_plan_keeps_the_second_pilot_size_where_its_done_batches_make_it_the_
         pick = min(regret, key=regret.get)
         n_b = plan.photons_limit // plan.extra["batches"]
         assert (n_b, done if plan.extra.get("reuse") else 0) == pick
-        assert plan.seconds == pytest.approx(cost(*pick[:1], A.NEED_FACTORS[1], pick[1]))
+        assert plan.seconds == pytest.approx(cost(*pick[:1], A.PREDICT_FACTOR, pick[1]))
     assert A.le_plan(p, t, lim, 32_000, 7).extra.get("reuse")  # 7 of 8 batches done: kept
     assert A.le_plan(p, t, lim, 32_000, 0) == A.predict(p, t, lim)
 
