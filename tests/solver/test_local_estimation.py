@@ -239,3 +239,20 @@ def test_target_error_on_each_surface_mean():
     assert every.stop_reason == "batch limit" and every.batches == 24
     with pytest.raises(SceneError, match="surface means"):
         local_estimation(scene, LocalEstimationSettings(target_applies_to="mean", **common))
+
+
+@pytest.mark.parametrize("cull", [True, False])
+def test_collision_subsets_are_unbiased_with_honest_errors(cull):
+    """With few pairs a batch, each block of points pairs with a systematic subset of the batch's
+    collisions (culled: of those its visibility keeps), re-weighted: over 4 seeds the mean is
+    within 4 standard errors of Sobolev's exact value at every point."""
+    scene = sobolev_planes(radii_m=RADII)
+    exact = sobolev.reflected_lux(RADII, 1, 0.9, 0.9, 0.5, 0.5, 1.0)
+    runs = [local_estimation(scene, _settings(6000, 10, seed=40 + k, pairs_per_batch=1, visibility_cull=cull))
+            for k in range(4)]  # fmt: skip
+    # the subsets were used: at most m = 8192 (culled) / 4096 collisions a point and batch
+    assert all(r.pairs <= 10 * RADII.size * (8192 if cull else 4096) for r in runs)
+    mean = np.mean([r.reflected_lux for r in runs], axis=0)
+    se = np.sqrt(np.sum([r.standard_error_lux**2 for r in runs], axis=0)) / len(runs)
+    z = (mean - exact) / se
+    assert np.all(np.abs(z) < 4.0), z
