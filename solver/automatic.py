@@ -8,20 +8,22 @@ pilot computes is thrown away that the final run could use:
    caster, the estimators and their visibility tables, the exact direct light on a thread of its
    own); its pilots and its final run are stages on it, so its fixed part is paid once.
    * Its first pilot: `PILOT_BATCHES` batches of `pilot_photons` / `PILOT_BATCHES` (own seed):
-     variance per photon and the time of a batch; a timed photon trace (2 x `TRACE_PROBE`,
-     every thread) gives the tracing rate.
+     variance per photon and the time of a batch; timed photon traces (`trace_probe`, every
+     thread) give the tracing rate and the photon map's kd-tree time of a pass.
    * Its second pilot (only where local estimation runs, after step 2): `SECOND_BATCHES`
      batches of 16x the first size (a batch's time and mean variance at a second size:
      `le_batch_seconds`, `le_variance`), seeded as the final run's
      if it keeps that size (they are then its first batches). Then its layout (`_le_layout`):
      the batch size of the least worst-case regret over needs of `NEED_FACTORS` x the
-     prediction (measured needs were 2x to 6x the pilot's: a batch's variance is heavy-tailed
-     where visibility culling re-weights), the photon limit 8x the prediction.
+     prediction (measured needs were 0.2x to 6x the pilot's: a batch's variance is
+     heavy-tailed where visibility culling re-weights, and a few points' worst one is noisy),
+     the photon limit 8x the prediction.
 2. The photon map's first pass is its pilot and the start of its final run (`checkpoint`, with
-   local estimation's direct light handed over). It is not tried where tracing one pass alone
-   would take more than `PM_PILOT_SHARE` of local estimation's optimistic time (the first
-   pilot's, a batch's time growing by its tracing alone), and it is
-   stopped there (`_Budgeted`). After the pass, `pm_plan` predicts the passes still to come
+   local estimation's direct light handed over). It is not tried where one pass's least cost
+   (tracing its photons, the kd-tree of their hits) is more than `PM_PILOT_SHARE` of local
+   estimation's optimistic time at the pilot's need (the first pilot's, a batch's time growing
+   by its tracing alone), and it is stopped at that share of the time at `PREDICT_FACTOR` x
+   the need (`_Budgeted`). After the pass, `pm_plan` predicts the passes still to come
    (the PPPM law, pass p's variance v / (m s_p^2), v from the pass's points pooled over 8
    neighbours), each as long as the first. It goes on if predicted faster than local
    estimation by more than `TIE_MARGIN` (remaining seconds: what the pilots cost is spent
