@@ -420,8 +420,9 @@ def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float]:
     by per photon, and with the kd-tree a photon map pass's least cost.
 
     The rate is the slope between traces of 2 x TRACE_PROBE / 4 and 2 x TRACE_PROBE photons: one
-    trace's time over its photons carries its per-call set-up (3x the rate on the paper's room,
-    5x on the office floor, where a pass of 750,000-980,000 photons traced at 0.8 us a photon).
+    trace's time over its photons carries its per-call set-up (on the paper's room 2.6 us a
+    photon, the slope 1.05 us, the photon map's passes of 735,000 photons 0.70 us; on the
+    office floor one trace gave 4.1 us against its passes' 0.85 us).
     The kd-tree (built as the photon map builds its own) is timed on the second trace's hits and
     scaled by n log n: on Sobolev's planes (10 hits a photon) it is more of a pass than the trace."""
     from scipy.spatial import cKDTree
