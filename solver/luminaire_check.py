@@ -41,6 +41,15 @@ its opening faces, as it does 1 cm lower. So, per luminaire (`check_luminaires`)
     nearly every probe direction) that holds fewer than half of the calculation points: "luminaire
     'X' is inside the closed object 'Wall' (5.0 cm from its surface): its light cannot reach the
     calculation points".
+
+The ray work is batched (issue 15: it was 3 small Embree calls and 2 sampling calls per
+luminaire, ~0.2 s of GIL-bound work on a 64-luminaire floor): one call finds every luminaire's
+mounting surface; the flux probes are drawn and traced in pieces of up to 16 luminaires that
+share a distribution object (a floor's copies of one downlight: one vectorised sampling pass,
+`sample_directions_each` where the distribution has it), on the caster's threads; the counts are
+split by luminaire with bincounts. Each luminaire keeps its own random stream (from the seed and
+its index), drawn in the same order as one luminaire at a time: the same results as that, whatever
+the thread count (tests/solver/test_luminaire_check_batched.py).
 """
 
 from __future__ import annotations
@@ -51,7 +60,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .point_check import crossing_parity
-from .raytrace import RayCaster
+from .raytrace import Hits, RayCaster
 from .scene import Luminaire, Scene
 from .threads import map_blocks
 
@@ -72,6 +81,8 @@ NEAR_SPOT_WARNING_FRACTION = 0.05
 _PROBES_MOUNT = 256  # Fibonacci directions that find the nearest surface
 _PROBES_FLUX = 2048  # directions drawn from the distribution (flux fractions to ~1 %)
 _PROBES_PARITY = 24  # directions of the inside-a-closed-object test
+#: luminaires whose probes one piece of work draws and traces (up to 16 x 4,096 rays)
+_LUMINAIRES_PER_PIECE = 16
 
 
 class MountedDistribution:
@@ -161,49 +172,102 @@ def _mean_direction(lum: Luminaire, rng: np.random.Generator) -> np.ndarray:
     return lum.to_world((w[:, None] * d).sum(axis=0)[None, :] / w.sum())[0]
 
 
-def _nearest_surface(caster: RayCaster, surfaces, normals, centre, tol):
-    """(triangle, signed distance along its normal) of the nearest surface within tol of centre, else None."""
+def _normals_of(surf, tri: np.ndarray) -> np.ndarray:
+    """(N, 3) unit normals of triangles `tri`: `Surfaces.normals()` for those rows only (the
+    checks need the few triangles their probes hit, not all of a floor's)."""
+    t = surf.triangles_m[tri].astype(np.float64)
+    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return n / np.where(length > 0.0, length, 1.0)
+
+
+def _per_row_mode(rows: np.ndarray, values: np.ndarray, n_rows: int, n_values: int) -> np.ndarray:
+    """(n_rows,) per row the most frequent value (the smallest of a tie: `np.bincount().argmax()`
+    per row); rows without a value get 0."""
+    counts = np.bincount(rows * n_values + values, minlength=n_rows * n_values).reshape(n_rows, n_values)
+    return counts.argmax(axis=1)
+
+
+def _nearest_surfaces(caster: RayCaster, surf, centres: np.ndarray, tol: float):
+    """Per centre (L, 3): (triangle, signed distance along its normal) of the nearest surface
+    within tol, else None. One batch of L x _PROBES_MOUNT rays (Fibonacci directions)."""
     d = _fibonacci_sphere(_PROBES_MOUNT)
+    n_l, n_d = centres.shape[0], d.shape[0]
     back = 4.0 * caster.epsilon_m + tol  # start behind the centre: a plane through it is found too
-    hits = caster.closest_hit(centre - back * d, d)
-    near = hits.hit & (hits.distance_m <= 2.0 * back + tol)
-    if not np.any(near):
-        return None
+    hits = caster.closest_hit((centres[:, None, :] - back * d[None, :, :]).reshape(-1, 3), np.tile(d, (n_l, 1)))
+    near = np.flatnonzero(hits.hit & (hits.distance_m <= 2.0 * back + tol))
     tri = hits.triangle[near]
-    anchor = surfaces.triangles_m[tri, 0].astype(np.float64)
-    h = np.einsum("ij,ij->i", centre - anchor, normals[tri])
-    k = int(np.argmin(np.abs(h)))
-    if abs(h[k]) > tol:
-        return None
-    return int(tri[k]), float(h[k])
+    anchor = surf.triangles_m[tri, 0].astype(np.float64)
+    h = np.einsum("ij,ij->i", centres[near // n_d] - anchor, _normals_of(surf, tri))
+    abs_h = np.full(n_l * n_d, np.inf)
+    abs_h[near] = np.abs(h)
+    abs_h = abs_h.reshape(n_l, n_d)
+    k = np.argmin(abs_h, axis=1)  # the first of equal distances, as in probe order
+    h_all = np.zeros(n_l * n_d)
+    h_all[near] = h
+    out = []
+    for i in range(n_l):
+        j = i * n_d + int(k[i])
+        out.append((int(hits.triangle[j]), float(h_all[j])) if abs_h[i, k[i]] <= tol else None)
+    return out
+
+
+def _probe_groups(lums) -> list[list[int]]:
+    """Luminaires that share their distribution object, opening and orientation (a floor's copies
+    of one downlight): one sampling pass and one set of array operations draws their probes."""
+    groups: dict = {}
+    for k, lum in enumerate(lums):
+        key = (id(lum.distribution), lum.opening_m.tobytes(), lum.opening_shape, lum.rotation.tobytes())
+        groups.setdefault(key, []).append(k)
+    return list(groups.values())
+
+
+def _probe_rays(lums, rngs):
+    """(origins, directions) of _PROBES_FLUX rays a luminaire, luminaire after luminaire, for
+    luminaires of one `_probe_groups` group: drawn from the distribution with each luminaire's own
+    stream (its `sample_directions`, then uniforms over its opening), from around its emission
+    origin (its photometric centre when not mounted: the shift is zero)."""
+    first, n = lums[0], _PROBES_FLUX
+    each = getattr(first.distribution, "sample_directions_each", None)
+    if each is not None:  # the same directions as one call per stream
+        d_local = each(rngs, n)[0]
+    else:
+        d_local = np.concatenate([first.distribution.sample_directions(rng, n)[0] for rng in rngs])
+    u = np.concatenate([rng.random((n, 3)) for rng in rngs])
+    base = np.repeat(np.array([lum.position_m + lum.emission_shift_m for lum in lums]), n, axis=0)
+    return base + first.opening_offsets(u) @ first.rotation.T, first.to_world(d_local)
 
 
 def check_luminaires(scene: Scene, caster: RayCaster | None = None, seed: int = 0) -> LuminaireCheck:
-    """Mount luminaires that sit on (or within 1 mm behind) a surface; warn about buried ones."""
+    """Mount luminaires that sit on (or within 1 mm behind) a surface; warn about buried ones.
+
+    The ray work is batched over all luminaires (one Embree call finds the mounting surfaces,
+    one traces every luminaire's probe rays); only the drawing of each luminaire's probes from its
+    own distribution and random stream, and its warning's text, are per luminaire."""
     surf = scene.surfaces
     lums = tuple(scene.luminaires)
     if not lums or surf.count == 0:
         return LuminaireCheck(lums, [], [None] * len(lums), [(0.0, "")] * len(lums))
     caster = caster or RayCaster(surf.triangles_m)
-    normals = surf.normals()
     rng = np.random.default_rng(seed)
     tol = max(min(MOUNT_TOLERANCE_M, 1e-3 * caster.scale_m), 10.0 * caster.epsilon_m)
     front = _FRONT_OFFSETS * caster.epsilon_m
     pts = scene.points.positions_m
     sample = pts if pts.shape[0] <= 256 else pts[rng.choice(pts.shape[0], 256, replace=False)]
     names = surf.object_names
-    # one random stream per luminaire: the luminaires are checked on the caster's threads, with
-    # the same probes whatever the thread count
-    streams = np.random.SeedSequence(seed).spawn(len(lums))
-
-    def one(k: int):
-        lum, rng_k = lums[k], np.random.default_rng(streams[k])
-        found = []
+    # one random stream per luminaire (from the seed and its index): the same probes whatever the
+    # thread count and however the rays are batched
+    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(lums))]
+    mounts = _nearest_surfaces(caster, surf, np.array([lum.position_m for lum in lums]), tol)
+    back_flux: dict = {}  # (distribution, room side) -> flux into the surface: equal luminaires share it
+    out, found, mounted = [], [], []
+    for lum, rng_k, mount in zip(lums, rngs, mounts, strict=True):
+        notes: list[str] = []
         shift = np.zeros(3)
-        mount = _nearest_surface(caster, surf, normals, lum.position_m, tol)
+        mounted_on = None
         if mount is not None:
             tri, h = mount
-            n = normals[tri]
+            n = _normals_of(surf, np.array([tri]))[0]
             m = _mean_direction(lum, rng_k)
             side = np.sign(m @ n) if abs(m @ n) >= 0.1 else 0.0
             if side == 0.0 and pts.shape[0]:
@@ -216,49 +280,71 @@ def check_luminaires(scene: Scene, caster: RayCaster | None = None, seed: int = 
             if ahead < front:
                 shift = (front - ahead) * u
             if ahead < -2.0 * caster.epsilon_m:
-                found.append(
+                notes.append(
                     f"luminaire {lum.name!r} is {-ahead * 1e3:.2f} mm behind {obj!r}: treated as mounted on its room side"
                 )
             mounted_on = (obj, float(ahead))
             room_local = lum.to_local(u[None, :])[0]
-            back = _back_flux_lm(lum.distribution, room_local)
+            key = (id(lum.distribution), room_local.tobytes())
+            if key not in back_flux:
+                back_flux[key] = _back_flux_lm(lum.distribution, room_local)
+            back = back_flux[key]
             dist = lum.distribution
             if back > 1e-9 * float(dist.flux_lm):
                 rho = float(surf.reflectance[tri])
                 dist = MountedDistribution(dist, room_local, rho, back)
-                found.append(
+                notes.append(
                     f"luminaire {lum.name!r} sits on {obj!r}: {100 * back / float(lum.distribution.flux_lm):.0f} % "
                     f"of its flux goes into it and is reflected there at once (rho {rho:.2f})"
                 )
             lum = dataclasses.replace(lum, distribution=dist)
-        else:
-            mounted_on = None
-        placed = dataclasses.replace(lum, emission_shift_m=shift)
-        found.extend(_blocked_warnings(caster, surf, normals, placed, sample, rng_k))
-        spot = (0.0, "") if mount is not None else _near_spot(caster, surf, placed, rng_k)
-        return placed, found, mounted_on, spot
+        out.append(dataclasses.replace(lum, emission_shift_m=shift))
+        found.append(notes)
+        mounted.append(mounted_on)
+    # every luminaire's probes, drawn in the order of its stream (the blocked-light probes, then,
+    # not mounted, the near-spot probes) and traced: pieces of up to _LUMINAIRES_PER_PIECE
+    # luminaires of one `_probe_groups` group, on the caster's threads (large NumPy arrays and
+    # Embree batches: GIL-free); the same probes whatever the thread count
+    pieces = [group[a : a + _LUMINAIRES_PER_PIECE] for group in _probe_groups(out)
+              for a in range(0, len(group), _LUMINAIRES_PER_PIECE)]
 
-    checked = map_blocks(one, range(len(lums)), caster.threads)
-    out = [c[0] for c in checked]
-    warnings = [w for c in checked for w in c[1]]
-    mounted = [c[2] for c in checked]
-    near = [c[3] for c in checked]
+    def trace(idx):
+        """(luminaire, triangle) of the probes whose light is lost at once (blocked), and of
+        the near-spot probes' hits within NEAR_SPOT_M, for the luminaires idx of one piece."""
+        o, d = _probe_rays([out[k] for k in idx], [rngs[k] for k in idx])
+        h = caster.closest_hit(o, d)
+        lost = _lost_light(surf, sample, o, d, h)
+        owner = np.repeat(np.asarray(idx, np.int64), _PROBES_FLUX)
+        blocked = (owner[lost], h.triangle[lost])
+        free = [k for k in idx if mounts[k] is None]
+        if not free:
+            return blocked, (owner[:0], h.triangle[:0])
+        o, d = _probe_rays([out[k] for k in free], [rngs[k] for k in free])
+        h = caster.closest_hit(o, d)
+        near = h.hit & (h.distance_m < NEAR_SPOT_M)
+        return blocked, (np.repeat(np.asarray(free, np.int64), _PROBES_FLUX)[near], h.triangle[near])
+
+    traced = map_blocks(trace, pieces, caster.threads)
+    lost_frac, lost_obj = _fractions(surf, len(out), *(np.concatenate([t[0][i] for t in traced]) for i in (0, 1)))
+    spot_frac, spot_obj = _fractions(surf, len(out), *(np.concatenate([t[1][i] for t in traced]) for i in (0, 1)))
+    blocked_notes = [
+        [f"luminaire {out[k].name!r}: {100 * lost_frac[k]:.0f} % of its flux is blocked within "
+         f"{BLOCK_DISTANCE_M * 1e3:.0f} mm of its opening (buried in {names[lost_obj[k]]!r}?)"]
+        if lost_frac[k] > BLOCKED_WARNING_FRACTION else [] for k in range(len(out))
+    ]
+    near = [(float(spot_frac[k]), names[spot_obj[k]]) if mounts[k] is None and spot_frac[k] > 0.0 else (0.0, "")
+            for k in range(len(out))]
+    warnings = [w for k in range(len(out)) for w in found[k] + blocked_notes[k]]
     warnings.extend(_enclosed_warnings(caster, scene, out, rng))
     return LuminaireCheck(tuple(out), warnings, mounted, near)
 
 
-def _near_spot(caster, surf, lum: Luminaire, rng) -> tuple[float, str]:
-    """The flux fraction whose first hit lies within NEAR_SPOT_M of the luminaire, and the object
-    hit most there (probe rays drawn from its distribution)."""
-    d_local, _ = lum.distribution.sample_directions(rng, _PROBES_FLUX)
-    d = lum.to_world(d_local)
-    o = lum.position_m + lum.opening_offsets(rng.random((d.shape[0], 3))) @ lum.rotation.T
-    h = caster.closest_hit(o, d)
-    near = h.hit & (h.distance_m < NEAR_SPOT_M)
-    if not np.any(near):
-        return 0.0, ""
-    obj = surf.object_names[int(np.bincount(surf.object_id[h.triangle[near]]).argmax())]
-    return float(near.mean()), obj
+def _fractions(surf, n_lums: int, owner, triangle) -> tuple[np.ndarray, np.ndarray]:
+    """Per luminaire: the fraction of its _PROBES_FLUX probes among (owner, triangle) (probe
+    hits of one kind, each with its luminaire), and the object they hit most (the smallest index
+    of a tie; 0 where none)."""
+    count = np.bincount(owner, minlength=n_lums)
+    return count / _PROBES_FLUX, _per_row_mode(owner, surf.object_id[triangle], n_lums, len(surf.object_names))
 
 
 def near_spot_warnings(check: LuminaireCheck) -> list[str]:
@@ -279,31 +365,26 @@ def near_spot_warnings(check: LuminaireCheck) -> list[str]:
     return out
 
 
-def _blocked_warnings(caster, surf, normals, lum: Luminaire, points, rng) -> list[str]:
-    """The flux fraction whose first hit lies within BLOCK_DISTANCE_M of the opening on a side of a
-    surface that faces away from the calculation points (light sent there cannot reach them).
+def _lost_light(surf, points, o, d, hits: Hits) -> np.ndarray:
+    """(N,) bool: probe ray o + t d (drawn from a luminaire's distribution) has its first hit
+    within BLOCK_DISTANCE_M of the opening on a side of a surface that faces away from the
+    calculation points `points` (light sent there cannot reach them).
 
     Light that meets a surface at once on the side facing the points (the mounting surface from the
     room side, a ceiling 1 cm above a lamp) is reflected towards them: not counted."""
-    d_local, _ = lum.distribution.sample_directions(rng, _PROBES_FLUX)
-    d = lum.to_world(d_local)
-    offsets = lum.opening_offsets(rng.random((d.shape[0], 3)))
-    o = lum.position_m + lum.emission_shift_m + offsets @ lum.rotation.T
-    h = caster.closest_hit(o, d)
-    near = np.flatnonzero(h.hit & (h.distance_m < BLOCK_DISTANCE_M))
-    if near.size == 0 or points.shape[0] == 0:
-        return []
-    tri = h.triangle[near]
-    side = normals[tri] * -np.sign(np.einsum("ij,ij->i", normals[tri], d[near]))[:, None]  # towards the lamp
-    hit_at = o[near] + h.distance_m[near][:, None] * d[near]
-    facing = np.einsum("ij,kj->ik", side, points) - np.einsum("ij,ij->i", side, hit_at)[:, None] > 0.0
-    lost = facing.mean(axis=1) < 0.5
-    frac = float(lost.sum()) / d.shape[0]
-    if frac <= BLOCKED_WARNING_FRACTION:
-        return []
-    worst = surf.object_names[int(np.bincount(surf.object_id[tri[lost]]).argmax())]
-    return [f"luminaire {lum.name!r}: {100 * frac:.0f} % of its flux is blocked within "
-            f"{BLOCK_DISTANCE_M * 1e3:.0f} mm of its opening (buried in {worst!r}?)"]
+    lost = np.zeros(o.shape[0], bool)
+    near = np.flatnonzero(hits.hit & (hits.distance_m < BLOCK_DISTANCE_M))
+    if points.shape[0] == 0:
+        return lost
+    step = max(1, (1 << 21) // points.shape[0])  # hits per chunk: a (step, points) table of ~16 MB
+    for a in range(0, near.size, step):
+        sel = near[a : a + step]
+        nrm = _normals_of(surf, hits.triangle[sel])
+        side = nrm * -np.sign(np.einsum("ij,ij->i", nrm, d[sel]))[:, None]  # towards the lamp
+        hit_at = o[sel] + hits.distance_m[sel][:, None] * d[sel]
+        facing = np.einsum("ij,kj->ik", side, points) - np.einsum("ij,ij->i", side, hit_at)[:, None] > 0.0
+        lost[sel] = facing.mean(axis=1) < 0.5
+    return lost
 
 
 def _enclosed_warnings(caster, scene: Scene, lums, rng) -> list[str]:
@@ -326,14 +407,21 @@ def _enclosed_warnings(caster, scene: Scene, lums, rng) -> list[str]:
     podd = crossing_parity(caster, surf.object_id, np.repeat(pts, len(pdirs), axis=0),
                             np.tile(pdirs, (pts.shape[0], 1)), n_obj).reshape(pts.shape[0], len(pdirs), n_obj)
     points_inside = (podd.mean(axis=1) > 0.5).mean(axis=0) if pts.shape[0] else np.zeros(n_obj)  # (O,)
+    enclosed = inside & (points_inside < 0.5)[None, :]  # (L, O)
+    which = np.flatnonzero(enclosed.any(axis=1))
+    if which.size == 0:
+        return []
+    # the distance to the enclosing object's nearest face, to ~1 % (7 degree gaps): one batch
+    fine = _fibonacci_sphere(_PROBES_MOUNT)
+    h = caster.closest_hit(np.repeat(centres[which], len(fine), axis=0), np.tile(fine, (which.size, 1)))
+    tri = h.triangle.reshape(which.size, len(fine))
+    t = h.distance_m.reshape(which.size, len(fine))
+    hit_obj = np.where(tri >= 0, surf.object_id[np.maximum(tri, 0)], -1)
     out = []
-    for i, lum in enumerate(lums):
-        for obj in np.flatnonzero(inside[i] & (points_inside < 0.5)):
-            sel = surf.object_id == obj
-            fine = _fibonacci_sphere(_PROBES_MOUNT)  # the nearest face to ~1 % (7 degree gaps)
-            h = caster.closest_hit(np.repeat(centres[i : i + 1], len(fine), axis=0), fine)
-            on_obj = h.hit & sel[np.maximum(h.triangle, 0)]
-            dist = float(h.distance_m[on_obj].min()) if np.any(on_obj) else float("nan")
-            out.append(f"luminaire {lum.name!r} is inside the closed object {surf.object_names[obj]!r} "
+    for row, i in enumerate(which):
+        for obj in np.flatnonzero(enclosed[i]):
+            on_obj = hit_obj[row] == obj
+            dist = float(t[row][on_obj].min()) if np.any(on_obj) else float("nan")
+            out.append(f"luminaire {lums[i].name!r} is inside the closed object {surf.object_names[obj]!r} "
                        f"({100 * dist:.1f} cm from its surface): its light cannot reach the calculation points")
     return out

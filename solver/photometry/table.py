@@ -261,33 +261,75 @@ class TabulatedDistribution:
     def pdf_per_sr(self, directions_local) -> np.ndarray:
         return self.intensity_cd(directions_local) / self._flux
 
-    def sample_directions(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
-        n = int(n)
-        out = np.empty((n, 3))
-        out_i = np.empty(n)
-        filled = 0
-        n_t = self._dt.size
-        total = self._bound_cdf[-1]
+    def _candidates(self, r_cell, r_plane, r_polar, r_accept):
+        """Rejection candidates from four arrays of uniforms of one shape: (plane cell, cos of the
+        polar angle, interpolated intensity, accepted), elementwise (any batch of candidates gives
+        each the same values); `_directions` makes the accepted ones' directions."""
+        cell = np.searchsorted(self._bound_cdf, r_cell * self._bound_cdf[-1], side="right")
+        cell = np.minimum(cell, self._bound_cdf.size - 1)
+        i, j = np.divmod(cell, self._dt.size)
+        cos_polar = self._cos_t[j] - r_polar * (self._cos_t[j] - self._cos_t[j + 1])
+        polar = np.degrees(np.arccos(np.clip(cos_polar, -1.0, 1.0)))
+        t = np.clip((polar - self._polar[j]) / self._dt[j], 0.0, 1.0)
+        value = self._bilinear(i, j, r_plane, t)
+        return i, cos_polar, value, r_accept * self._cell_max[cell] < value
+
+    def _directions(self, i, r_plane, cos_polar) -> np.ndarray:
+        """(N, 3) native directions of candidates (plane cell i, its uniform, cos polar)."""
+        plane = np.radians(self._plane[i] + r_plane * self._dp[i])
+        sp = np.sqrt(np.maximum(0.0, 1.0 - cos_polar * cos_polar))
+        return np.stack([sp * np.cos(plane), sp * np.sin(plane), -cos_polar], axis=1)
+
+    def _batch_size(self, need: int) -> int:
+        # expected acceptance is flux / total bound; oversample so one batch usually suffices
+        return int(need / self._accept_rate * 1.1) + 64
+
+    def _fill(self, rng: np.random.Generator, out: np.ndarray, out_i: np.ndarray, filled: int) -> None:
+        """Fill out[filled:] (native directions) and out_i (intensities) by rejection from rng."""
+        n = out.shape[0]
         while filled < n:
             need = n - filled
-            # expected acceptance is flux / total bound; oversample so one batch usually suffices
-            m = int(need / self._accept_rate * 1.1) + 64
-            cell = np.searchsorted(self._bound_cdf, rng.random(m) * total, side="right")
-            cell = np.minimum(cell, self._bound_cdf.size - 1)
-            i, j = np.divmod(cell, n_t)
-            u = rng.random(m)
-            cos_polar = self._cos_t[j] - rng.random(m) * (self._cos_t[j] - self._cos_t[j + 1])
-            polar = np.degrees(np.arccos(np.clip(cos_polar, -1.0, 1.0)))
-            t = np.clip((polar - self._polar[j]) / self._dt[j], 0.0, 1.0)
-            value = self._bilinear(i, j, u, t)
-            keep = np.flatnonzero(rng.random(m) * self._cell_max[cell] < value)[:need]
+            m = self._batch_size(need)
+            r_cell, r_plane, r_polar, r_accept = rng.random(m), rng.random(m), rng.random(m), rng.random(m)
+            i, cos_polar, value, ok = self._candidates(r_cell, r_plane, r_polar, r_accept)
+            keep = np.flatnonzero(ok)[:need]
             k = keep.size
-            plane = np.radians(self._plane[i[keep]] + u[keep] * self._dp[i[keep]])
-            cp = cos_polar[keep]
-            sp = np.sqrt(np.maximum(0.0, 1.0 - cp * cp))
-            out[filled : filled + k] = np.stack([sp * np.cos(plane), sp * np.sin(plane), -cp], axis=1)
+            out[filled : filled + k] = self._directions(i[keep], r_plane[keep], cos_polar[keep])
             out_i[filled : filled + k] = value[keep]
             filled += k
+
+    def sample_directions(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+        n = int(n)
+        out, out_i = np.empty((n, 3)), np.empty(n)
+        self._fill(rng, out, out_i, 0)
+        if self._rotation is not None:
+            out = out @ self._rotation.T
+        return out, out_i / self._flux
+
+    def sample_directions_each(self, rngs, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """`sample_directions(rng, n)` for each generator of `rngs`, stacked ((len(rngs) n, 3),
+        (len(rngs) n,)): the same directions, each stream drawn as that call draws it, but the
+        first (usually only) rejection round of all streams in one vectorised pass (a floor's
+        hundred copies of one luminaire: one pass instead of a hundred small ones)."""
+        n, rows = int(n), len(rngs)
+        out, out_i = np.empty((rows, n, 3)), np.empty((rows, n))
+        if rows and n:
+            m = self._batch_size(n)
+            # rng.random(4 m) is rng.random(m) four times over (one double per draw)
+            r = np.stack([rng.random(4 * m) for rng in rngs]).reshape(rows, 4, m)
+            i, cos_polar, value, ok = self._candidates(r[:, 0], r[:, 1], r[:, 2], r[:, 3])
+            keep = ok & (np.cumsum(ok, axis=1) <= n)  # each row's first n accepted candidates
+            got = keep.sum(axis=1)
+            d = self._directions(i[keep], r[:, 1][keep], cos_polar[keep])  # row after row
+            v = value[keep]
+            if np.all(got == n):
+                out[:], out_i[:] = d.reshape(rows, n, 3), v.reshape(rows, n)
+            else:  # rare: a row short of n after the first round goes on as sample_directions does
+                first = np.concatenate([[0], np.cumsum(got)])
+                for k in range(rows):
+                    out[k, : got[k]], out_i[k, : got[k]] = d[first[k] : first[k + 1]], v[first[k] : first[k + 1]]
+                    self._fill(rngs[k], out[k], out_i[k], int(got[k]))
+        out, out_i = out.reshape(-1, 3), out_i.reshape(-1)
         if self._rotation is not None:
             out = out @ self._rotation.T
         return out, out_i / self._flux
