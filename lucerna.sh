@@ -64,44 +64,68 @@ wanted_stamp() {
         "$("$PY" -c 'import sys; print(sys.version.split()[0])')"
 }
 
-ensure_venv() {
-    [[ -f "$LOCK" ]] || die "$LOCK is missing"
+# provision_venv DIR LABEL LOCKFILE REQS STAMP WANT CHECK RECREATE_MSG CREATE_HINT SHOW_VERSION
+# The steps both venvs share: a Python 3.11 venv at DIR (LABEL in the messages) with REQS
+# installed under the pinned pip; an flock on LOCKFILE keeps two commands from installing into it
+# at once; nothing is installed while the file STAMP holds what the function WANT prints. After an
+# install the function CHECK verifies the venv (it dies if not; it may also drop what the install
+# made stale) and WANT's output is written to STAMP. RECREATE_MSG is said when DIR has no working
+# Python 3.11 (empty: nothing said); CREATE_HINT follows "could not create LABEL"; SHOW_VERSION
+# (1 or 0): the creation message names the base interpreter's version.
+provision_venv() {
+    local dir="$1" label="$2" lockfile="$3" reqs="$4" stamp="$5" want="$6" check="$7"
+    local recreate_msg="$8" create_hint="$9" show_version="${10}"
+    local vpy="$dir/bin/python"
     mkdir -p "$ROOT/.cache"
-    # Two commands starting at once (e.g. demo and test) must not install into the same venv together.
-    exec 9>"$ROOT/.cache/venv.lock"
+    # fd 9 (bash 3.2 has no {var} redirections): the two venvs are never provisioned at once
+    exec 9>"$lockfile"
     if command -v flock >/dev/null 2>&1; then
         flock 9
     fi
 
-    if [[ -e "$VENV" ]] && ! is_py311 "$PY"; then
-        say ".venv exists but has no working Python 3.11: recreating it"
-        rm -rf "$VENV"
+    if [[ -e "$dir" ]] && ! is_py311 "$vpy"; then
+        [[ -n "$recreate_msg" ]] && say "$recreate_msg"
+        rm -rf "$dir"
     fi
-    if [[ ! -e "$VENV" ]]; then
+    if [[ ! -e "$dir" ]]; then
         local base
         base="$(find_python)"
-        say "creating .venv with $base ($("$base" --version 2>&1))"
-        "$base" -m venv "$VENV" ||
-            die "could not create .venv (on Debian/Ubuntu: apt-get install python3.11-venv)"
+        if [[ "$show_version" == 1 ]]; then
+            say "creating $label with $base ($("$base" --version 2>&1))"
+        else
+            say "creating $label with $base"
+        fi
+        "$base" -m venv "$dir" || die "could not create $label$create_hint"
     fi
 
-    if [[ -f "$STAMP" && "$(cat "$STAMP")" == "$(wanted_stamp)" ]]; then
+    if [[ -f "$stamp" && "$(cat "$stamp")" == "$("$want")" ]]; then
         exec 9>&-
         return 0
     fi
 
     local t0=$SECONDS
-    say "installing requirements.lock into .venv"
-    if [[ "$("$PY" -m pip --version 2>/dev/null | cut -d' ' -f2)" != "$PIP_VERSION" ]]; then
-        "$PY" -m pip install "${pip_flags[@]}" --quiet "pip==$PIP_VERSION"
+    say "installing $(basename "$reqs") into $label"
+    if [[ "$("$vpy" -m pip --version 2>/dev/null | cut -d' ' -f2)" != "$PIP_VERSION" ]]; then
+        "$vpy" -m pip install "${pip_flags[@]}" --quiet "pip==$PIP_VERSION"
     fi
-    "$PY" -m pip install "${pip_flags[@]}" -r "$LOCK"
+    "$vpy" -m pip install "${pip_flags[@]}" -r "$reqs"
+    "$check"
+    "$want" >"$stamp"
+    say "$label ready ($((SECONDS - t0)) s)"
+    exec 9>&-
+}
+
+check_venv() {
     # Exactly the locked versions (pip check cannot be used: it rejects the bpy wheel's cp39 tag).
     "$PY" "$ROOT/scripts/check_env.py" || die ".venv does not match requirements.lock"
-    wanted_stamp >"$STAMP"
-    rm -f "$BENCH_STAMP"
-    say ".venv ready ($((SECONDS - t0)) s)"
-    exec 9>&-
+    rm -f "$BENCH_STAMP"  # the bench packages are installed on top of the lock: again after it changed
+}
+
+ensure_venv() {
+    [[ -f "$LOCK" ]] || die "$LOCK is missing"
+    provision_venv "$VENV" ".venv" "$ROOT/.cache/venv.lock" "$LOCK" "$STAMP" wanted_stamp check_venv \
+        ".venv exists but has no working Python 3.11: recreating it" \
+        " (on Debian/Ubuntu: apt-get install python3.11-venv)" 1
 }
 
 ensure_bench() {
@@ -122,39 +146,19 @@ CLUSTER_VENV="$ROOT/.cache/cluster-venv"
 CLUSTER_REQS="$ROOT/requirements-cluster.txt"
 CLUSTER_STAMP="$CLUSTER_VENV/.lucerna-cluster"
 
+# What an installed cluster venv must have been made from (no newline: the stamp as written before).
+cluster_stamp() {
+    printf '%s' "$(sha256sum "$CLUSTER_REQS" | cut -d' ' -f1) pip $PIP_VERSION"
+}
+
+check_cluster() {
+    "$CLUSTER_VENV/bin/python" -c 'import ray, numpy, scipy, embreex' || die ".cache/cluster-venv cannot import ray"
+}
+
 ensure_cluster() {
     [[ -f "$CLUSTER_REQS" ]] || die "$CLUSTER_REQS is missing"
-    mkdir -p "$ROOT/.cache"
-    exec 8>"$ROOT/.cache/cluster-venv.lock"
-    if command -v flock >/dev/null 2>&1; then
-        flock 8
-    fi
-    local cpy="$CLUSTER_VENV/bin/python"
-    if [[ -e "$CLUSTER_VENV" ]] && ! is_py311 "$cpy"; then
-        rm -rf "$CLUSTER_VENV"
-    fi
-    if [[ ! -e "$CLUSTER_VENV" ]]; then
-        local base
-        base="$(find_python)"
-        say "creating .cache/cluster-venv with $base"
-        "$base" -m venv "$CLUSTER_VENV" || die "could not create .cache/cluster-venv"
-    fi
-    local want
-    want="$(sha256sum "$CLUSTER_REQS" | cut -d' ' -f1) pip $PIP_VERSION"
-    if [[ -f "$CLUSTER_STAMP" && "$(cat "$CLUSTER_STAMP")" == "$want" ]]; then
-        exec 8>&-
-        return 0
-    fi
-    local t0=$SECONDS
-    say "installing requirements-cluster.txt into .cache/cluster-venv"
-    if [[ "$("$cpy" -m pip --version 2>/dev/null | cut -d' ' -f2)" != "$PIP_VERSION" ]]; then
-        "$cpy" -m pip install "${pip_flags[@]}" --quiet "pip==$PIP_VERSION"
-    fi
-    "$cpy" -m pip install "${pip_flags[@]}" -r "$CLUSTER_REQS"
-    "$cpy" -c 'import ray, numpy, scipy, embreex' || die ".cache/cluster-venv cannot import ray"
-    printf '%s' "$want" >"$CLUSTER_STAMP"
-    say ".cache/cluster-venv ready ($((SECONDS - t0)) s)"
-    exec 8>&-
+    provision_venv "$CLUSTER_VENV" ".cache/cluster-venv" "$ROOT/.cache/cluster-venv.lock" "$CLUSTER_REQS" \
+        "$CLUSTER_STAMP" cluster_stamp check_cluster "" "" 0
 }
 
 verb="${1:-help}"
