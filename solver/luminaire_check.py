@@ -297,8 +297,10 @@ def check_luminaires(scene: Scene, caster: RayCaster | None = None, seed: int = 
                     f"luminaire {lum.name!r} sits on {obj!r}: {100 * back / float(lum.distribution.flux_lm):.0f} % "
                     f"of its flux goes into it and is reflected there at once (rho {rho:.2f})"
                 )
-            lum = dataclasses.replace(lum, distribution=dist)
-        out.append(dataclasses.replace(lum, emission_shift_m=shift))
+            lum = dataclasses.replace(lum, distribution=dist, emission_shift_m=shift)
+        elif np.any(lum.emission_shift_m != 0.0):  # a shift from an earlier check: not on a surface now
+            lum = dataclasses.replace(lum, emission_shift_m=shift)
+        out.append(lum)  # (a replace re-validates the luminaire: ~0.2 ms each, serial, for nothing)
         found.append(notes)
         mounted.append(mounted_on)
     # every luminaire's probes, drawn in the order of its stream (the blocked-light probes, then,
