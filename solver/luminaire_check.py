@@ -183,9 +183,15 @@ def _normals_of(surf, tri: np.ndarray) -> np.ndarray:
 
 def _per_row_mode(rows: np.ndarray, values: np.ndarray, n_rows: int, n_values: int) -> np.ndarray:
     """(n_rows,) per row the most frequent value (the smallest of a tie: `np.bincount().argmax()`
-    per row); rows without a value get 0."""
-    counts = np.bincount(rows * n_values + values, minlength=n_rows * n_values).reshape(n_rows, n_values)
-    return counts.argmax(axis=1)
+    per row); rows without a value get 0. Memory by the pairs given, not rows x values (a scene
+    of thousands of objects)."""
+    pairs, count = np.unique(np.asarray(rows, np.int64) * n_values + values, return_counts=True)
+    row, value = pairs // n_values, pairs % n_values
+    order = np.lexsort((value, -count, row))  # by row, the most frequent first, then the smallest
+    first = order[np.r_[True, row[order][1:] != row[order][:-1]]] if order.size else order
+    out = np.zeros(n_rows, np.int64)
+    out[row[first]] = value[first]
+    return out
 
 
 def _nearest_surfaces(caster: RayCaster, surf, centres: np.ndarray, tol: float):
@@ -241,9 +247,9 @@ def _probe_rays(lums, rngs):
 def check_luminaires(scene: Scene, caster: RayCaster | None = None, seed: int = 0) -> LuminaireCheck:
     """Mount luminaires that sit on (or within 1 mm behind) a surface; warn about buried ones.
 
-    The ray work is batched over all luminaires (one Embree call finds the mounting surfaces,
-    one traces every luminaire's probe rays); only the drawing of each luminaire's probes from its
-    own distribution and random stream, and its warning's text, are per luminaire."""
+    The ray work is batched (one Embree call finds every luminaire's mounting surface; the flux
+    probes are drawn and traced in pieces of up to _LUMINAIRES_PER_PIECE luminaires, see the
+    module docstring); per luminaire only its mounting (no rays) and its warnings' text."""
     surf = scene.surfaces
     lums = tuple(scene.luminaires)
     if not lums or surf.count == 0:

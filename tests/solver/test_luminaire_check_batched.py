@@ -238,3 +238,15 @@ def test_sample_directions_each_is_sample_directions_per_stream(table, n):
         assert np.array_equal(d, np.concatenate([r[0] for r in ref]))
         assert np.array_equal(pdf, np.concatenate([r[1] for r in ref]))
         assert [rng.random() for rng in rngs] == [rng.random() for rng in after]
+
+
+def test_per_row_mode_is_bincount_argmax_per_row():
+    """The object a luminaire's probes hit most (ties: the smallest index, as np.bincount().argmax())."""
+    from solver.luminaire_check import _per_row_mode
+
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        n_rows, n_values, m = int(rng.integers(1, 6)), int(rng.integers(1, 5)), int(rng.integers(0, 30))
+        rows, values = rng.integers(0, n_rows, m), rng.integers(0, n_values, m)
+        ref = [np.bincount(values[rows == i]).argmax() if np.any(rows == i) else 0 for i in range(n_rows)]
+        assert _per_row_mode(rows, values, n_rows, n_values).tolist() == ref
