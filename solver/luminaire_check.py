@@ -83,6 +83,8 @@ _PROBES_FLUX = 2048  # directions drawn from the distribution (flux fractions to
 _PROBES_PARITY = 24  # directions of the inside-a-closed-object test
 #: luminaires whose probes one piece of work draws and traces (up to 16 x 4,096 rays)
 _LUMINAIRES_PER_PIECE = 16
+#: luminaires whose mounting probes one Embree call traces (1,024 x 256 rays: ~40 MB of arrays)
+_MOUNT_CHUNK = 1024
 
 
 class MountedDistribution:
@@ -196,7 +198,11 @@ def _per_row_mode(rows: np.ndarray, values: np.ndarray, n_rows: int, n_values: i
 
 def _nearest_surfaces(caster: RayCaster, surf, centres: np.ndarray, tol: float):
     """Per centre (L, 3): (triangle, signed distance along its normal) of the nearest surface
-    within tol, else None. One batch of L x _PROBES_MOUNT rays (Fibonacci directions)."""
+    within tol, else None. One batch of L x _PROBES_MOUNT rays (Fibonacci directions), in chunks
+    of _MOUNT_CHUNK centres (memory)."""
+    if centres.shape[0] > _MOUNT_CHUNK:
+        return [m for a in range(0, centres.shape[0], _MOUNT_CHUNK)
+                for m in _nearest_surfaces(caster, surf, centres[a : a + _MOUNT_CHUNK], tol)]
     d = _fibonacci_sphere(_PROBES_MOUNT)
     n_l, n_d = centres.shape[0], d.shape[0]
     back = 4.0 * caster.epsilon_m + tol  # start behind the centre: a plane through it is found too
