@@ -235,7 +235,8 @@ def _le_layout(pilot: Pilot, target: float, limit: int, reuse: tuple[int, int] |
     err = math.sqrt(le_variance(pilot, n_b) / need)
     # the time at the largest need factor: what the photon map must beat (the measured needs)
     extra = {"batches": batches, "seconds_high": pilot.fixed_s + float(costs[-1, k]),
-             "seconds_at_need": pilot.fixed_s + float(costs[NEED_FACTORS.index(1.0), k])}  # fmt: skip
+             "seconds_at_need": pilot.fixed_s + float(costs[NEED_FACTORS.index(1.0), k]),
+             "error_at_limit": math.sqrt(le_variance(pilot, n_b) / (batches * n_b))}  # fmt: skip
     extra |= {"reuse": True} if saved[k] > 0 else {}
     return Prediction(pilot.method, batches * n_b, need, pilot.fixed_s + float(costs[mid, k]), err, need <= limit, extra)
 
@@ -638,10 +639,17 @@ def calculate_automatic(scene, s, control, caster, start):
     }  # fmt: skip
     if target is not None and r.stop_reason != "target error reached":
         stats.setdefault("warnings", [])
-        needed = chosen_pred.photons_needed if chosen_pred is not None else r.photons
+        # whole batches or passes end a hair below the settings' photons
+        why = f"the photon limit, {int(s.photons):,}" if r.photons >= 0.95 * limits[method] else r.stop_reason
+        if chosen_pred is None:  # the photon map's run ended at its first pass: nothing was predicted
+            need = ""
+        elif not chosen_pred.reaches_target:
+            need = " (predicted not to reach it within the photon limit: raise the limit)"
+        else:
+            need = f" (predicted {chosen_pred.photons_needed:,} photons)"
         stats["warnings"] = list(stats["warnings"]) + [
-            f"automatic: {_NAME[method]} stopped at {r.photons:,} photons ({r.stop_reason}) "
-            f"before its standard error reached {100 * target:.3g} % (predicted {needed:,} photons)"
+            f"automatic: {_NAME[method]} stopped at {r.photons:,} photons ({why}) "
+            f"before its standard error reached {100 * target:.3g} %{need}"
         ]
     return _api_result(r, s, start, stats)
 
@@ -664,6 +672,8 @@ def _pm_wins(le: Prediction, pm: Prediction, target: float | None) -> bool:
         return eff["pm"] > (1.0 + TIE_MARGIN) * eff["le"]
     if le.reaches_target != pm.reaches_target:
         return pm.reaches_target
+    if not le.reaches_target:  # neither within the photon limit: the lower error at it
+        return pm.relative_error * (1.0 + TIE_MARGIN) < le.extra.get("error_at_limit", le.relative_error)
     # local estimation's need was 2x (the room) to 6x (the 64-room floor) its pilot's prediction:
     # the photon map, whose first pass predicts its own well (7 of 8 passes on the room, 10 of 10
     # on the floor), is compared with local estimation at the largest need factor
@@ -676,6 +686,11 @@ def _reason(method: str, le: Prediction, pm: Prediction | None, target: float | 
     if pm is None:
         return f"local estimation is predicted to reach {what} in {le.seconds:.3g} s ({le.photons_needed:,} photons)"
     pm_txt = f"the photon map {pm.seconds:.3g} s more ({pm.photons_needed:,} photons)"
+    if target is not None and not le.reaches_target and not pm.reaches_target:
+        errs = (f"local estimation {100 * le.extra.get('error_at_limit', le.relative_error):.3g} %, "
+                f"the photon map {100 * pm.relative_error:.3g} %")  # fmt: skip
+        return (f"neither is predicted to reach {what} within the photon limit (the error there: {errs}): "
+                f"{_NAME[method]}, the lower, runs to the limit")  # fmt: skip
     if method == "photon_map":
         return f"after its first pass, the photon map is predicted to reach {what} first: {pm_txt}, against {le_txt}"
     if target is not None and le.reaches_target and pm.seconds < le.seconds:

@@ -126,6 +126,10 @@ def test_photon_map_goes_on_only_when_predicted_faster_by_the_margin():
     assert not A._pm_wins(le, pm(10.0 / 1.05), 0.005)  # within TIE_MARGIN: local estimation kept
     assert not A._pm_wins(le, pm(1.0, reaches=False), 0.005)  # only local estimation reaches it
     assert A._pm_wins(dataclasses.replace(le, reaches_target=False), pm(50.0), 0.005)
+    # neither within the photon limit: the lower predicted error at it, by the margin
+    short = dataclasses.replace(le, reaches_target=False, extra={"error_at_limit": 0.008})
+    assert A._pm_wins(short, pm(50.0, reaches=False, err=0.007), 0.005)
+    assert not A._pm_wins(short, pm(1.0, reaches=False, err=0.0075), 0.005)
     # no target: accuracy per second at the budget
     assert A._pm_wins(le, pm(10.0, err=0.004), None) and not A._pm_wins(le, pm(10.0, err=0.0049), None)
 
@@ -223,3 +227,21 @@ def test_automatic_is_deterministic_for_a_seed(auto_runs):
         assert a.photons == b.photons
         np.testing.assert_array_equal(a.illuminance_lux, b.illuminance_lux)
         np.testing.assert_array_equal(a.standard_error_lux, b.standard_error_lux)
+
+
+def test_automatic_says_when_the_photon_limit_stops_it_short_of_the_target():
+    """A target the settings' photons cannot reach: the run stops at that limit, and its warning
+    names the limit and, where the chosen method's need was predicted, that need."""
+    scene = sobolev_planes(radii_m=RADII[::5])
+    for photons, target in ((200_000, 5e-4), (1_000_000, 2e-4)):
+        s = CalculationSettings(method="automatic", photons=photons, target_relative_error=target, seed=1)
+        r = calculate(scene, s)
+        assert r.stop_reason != "target error reached" and r.photons <= photons
+        (w,) = [w for w in r.stats["warnings"] if w.startswith("automatic:")]
+        assert f"(the photon limit, {photons:,}) before its standard error reached {100 * target:.3g} %" in w, w
+        pred = r.stats["automatic"]["predictions"].get(r.method)
+        if pred is not None:
+            assert not pred["reaches_target"] and "predicted not to reach it within the photon limit" in w, w
+        preds = r.stats["automatic"]["predictions"]
+        if len(preds) == 2 and not any(p["reaches_target"] for p in preds.values()):
+            assert r.stats["automatic"]["reason"].startswith("neither is predicted to reach"), r.stats["automatic"]
