@@ -209,17 +209,19 @@ def _emit(luminaires, counts: np.ndarray, totals: np.ndarray, rng: np.random.Gen
         # luminaire costs ~3 ms to scramble: seconds for a hundred luminaires and many batches)
         all_rows = sobol_rows(rng, int(np.sum(counts)), 5 + 3 * qmc_bounces)
         first = np.concatenate([[0], np.cumsum(counts)])
+        inverted = _inverted_rows(luminaires, counts, first, all_rows)
     for k, (lum, n, total) in enumerate(zip(luminaires, counts, totals, strict=True)):
         if n == 0:
             continue
         n = int(n)
-        inversion = getattr(lum.distribution, "directions_from_uniforms", None)
         if qmc_bounces > 0:
-            rows = all_rows[first[k] : first[k] + n]
-            if inversion is not None:
-                d_local, pdf = inversion(rows[:, :2])
+            a, b = int(first[k]), int(first[k]) + n
+            rows = all_rows[a:b]
+            if inverted is not None and inverted[3][a]:
+                d_local, pdf, intensity = inverted[0][a:b], inverted[1][a:b], inverted[2][a:b]
             else:  # a distribution that only samples: its own directions, the rows for the rest
                 d_local, pdf = lum.distribution.sample_directions(rng, n)
+                intensity = lum.distribution.intensity_cd(d_local)
             offsets = lum.opening_offsets(rows[:, 2:5])
             bounce_u.append(rows[:, 5:])
         else:
@@ -227,7 +229,7 @@ def _emit(luminaires, counts: np.ndarray, totals: np.ndarray, rng: np.random.Gen
             sampler = getattr(lum.distribution, "sample_directions_stratified", lum.distribution.sample_directions)
             d_local, pdf = sampler(rng, n)
             offsets = lum.opening_offsets(rng.random((n, 3)))
-        intensity = lum.distribution.intensity_cd(d_local)
+            intensity = lum.distribution.intensity_cd(d_local)
         with np.errstate(divide="ignore", invalid="ignore"):
             w = np.where(pdf > 0.0, lum.scale * intensity / pdf, 0.0) / total
         # emission_shift_m: a luminaire on a surface starts its photons on the room side of it
@@ -236,6 +238,32 @@ def _emit(luminaires, counts: np.ndarray, totals: np.ndarray, rng: np.random.Gen
         weights.append(w)
     u = np.concatenate(bounce_u) if bounce_u else None
     return np.concatenate(origins), np.concatenate(directions), np.concatenate(weights), u
+
+
+def _inverted_rows(luminaires, counts, first, rows):
+    """Local directions, pdfs (1/sr) and intensities (cd) of the quasi-random `rows` of every
+    luminaire whose distribution samples by inversion, one call per distribution object for all
+    its luminaires' rows (luminaire k has rows first[k]:first[k] + counts[k]); and a mask of the
+    rows done. Why: a floor has a hundred copies of one luminaire, and a call per luminaire and
+    piece of photons is Python work under the GIL (half of a trace on the 16-room floor, and no
+    second core helped). Inversion and intensity are functions of each row alone, so this is
+    the per-luminaire calculation done at once. None where no distribution inverts."""
+    groups: dict[int, list[int]] = {}
+    for k, lum in enumerate(luminaires):
+        if counts[k] > 0 and getattr(lum.distribution, "directions_from_uniforms", None) is not None:
+            groups.setdefault(id(lum.distribution), []).append(k)
+    if not groups:
+        return None
+    total = int(first[-1])
+    d_all, pdf_all, cd_all = np.zeros((total, 3)), np.zeros(total), np.zeros(total)
+    done = np.zeros(total, bool)
+    for group in groups.values():
+        dist = luminaires[group[0]].distribution
+        index = np.concatenate([np.arange(first[k], first[k] + counts[k]) for k in group])
+        d, pdf = dist.directions_from_uniforms(rows[index, :2])
+        d_all[index], pdf_all[index], cd_all[index] = d, pdf, dist.intensity_cd(d)
+        done[index] = True
+    return d_all, pdf_all, cd_all, done
 
 
 def _shared_samplers(luminaires, counts) -> list[np.ndarray]:
