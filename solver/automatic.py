@@ -424,10 +424,9 @@ def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float]:
     trace's time over its photons carries its per-call set-up (on the paper's room 2.6 us a
     photon, the slope 1.05 us, the photon map's passes of 735,000 photons 0.70 us; on the
     office floor one trace gave 4.1 us against its passes' 0.85 us).
-    The kd-tree (built as the photon map builds its own) is timed on the second trace's hits and
+    The kd-tree (`density.photon_tree`, the photon map's own) is timed on the second trace's hits and
     scaled by n log n: on Sobolev's planes (10 hits a photon) it is more of a pass than the trace."""
-    from scipy.spatial import cKDTree
-
+    from .density import photon_tree
     from .photon_tracer import PhotonTracer
     from .threads import resolve_threads
 
@@ -443,7 +442,7 @@ def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float]:
     if h < 2:
         return rate, 0.0
     t3 = time.perf_counter()
-    cKDTree(col.position_m, leafsize=32, balanced_tree=False, compact_nodes=False)  # as density.PhotonMap
+    photon_tree(col.position_m)
     kd = time.perf_counter() - t3
     big = max(int(hits_per_pass), h)
     return rate, kd * (big / h) * math.log(big) / math.log(h)

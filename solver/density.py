@@ -318,6 +318,11 @@ def _probe_block(idx, caster, positions, normals, reach, phi, triangles_m, tri_i
     return ext, rays
 
 
+def photon_tree(positions_m: np.ndarray) -> cKDTree:
+    """The kd-tree of a photon map's hits (also timed by the automatic method's probe)."""
+    return cKDTree(positions_m, leafsize=32, balanced_tree=False, compact_nodes=False)
+
+
 class PhotonMap:
     """A kd-tree over a set of photon hits, with surface-bound kernel estimates."""
 
@@ -363,7 +368,7 @@ class PhotonMap:
         pack = np.concatenate(
             [self.positions, self.normals, self.flux[:, None], self.batch[:, None].astype(np.float64)], axis=1
         )
-        tree = cKDTree(self.positions, leafsize=32, balanced_tree=False, compact_nodes=False) if self.count else None
+        tree = photon_tree(self.positions) if self.count else None
         self._build_s = time.perf_counter() - t
         return pack, tree
 

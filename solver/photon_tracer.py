@@ -210,6 +210,7 @@ def _emit(luminaires, counts: np.ndarray, totals: np.ndarray, rng: np.random.Gen
         all_rows = sobol_rows(rng, int(np.sum(counts)), 5 + 3 * qmc_bounces)
         first = np.concatenate([[0], np.cumsum(counts)])
         inverted = _inverted_rows(luminaires, counts, first, all_rows)
+        d_inv, pdf_inv, cd_inv, done = inverted if inverted is not None else (None, None, None, None)
     for k, (lum, n, total) in enumerate(zip(luminaires, counts, totals, strict=True)):
         if n == 0:
             continue
@@ -217,8 +218,8 @@ def _emit(luminaires, counts: np.ndarray, totals: np.ndarray, rng: np.random.Gen
         if qmc_bounces > 0:
             a, b = int(first[k]), int(first[k]) + n
             rows = all_rows[a:b]
-            if inverted is not None and inverted[3][a]:
-                d_local, pdf, intensity = inverted[0][a:b], inverted[1][a:b], inverted[2][a:b]
+            if done is not None and done[a]:
+                d_local, pdf, intensity = d_inv[a:b], pdf_inv[a:b], cd_inv[a:b]
             else:  # a distribution that only samples: its own directions, the rows for the rest
                 d_local, pdf = lum.distribution.sample_directions(rng, n)
                 intensity = lum.distribution.intensity_cd(d_local)
@@ -248,16 +249,13 @@ def _inverted_rows(luminaires, counts, first, rows):
     piece of photons is Python work under the GIL (half of a trace on the 16-room floor, and no
     second core helped). Inversion and intensity are functions of each row alone, so this is
     the per-luminaire calculation done at once. None where no distribution inverts."""
-    groups: dict[int, list[int]] = {}
-    for k, lum in enumerate(luminaires):
-        if counts[k] > 0 and getattr(lum.distribution, "directions_from_uniforms", None) is not None:
-            groups.setdefault(id(lum.distribution), []).append(k)
+    groups = _distribution_groups(luminaires, counts, lambda d: getattr(d, "directions_from_uniforms", None))
     if not groups:
         return None
     total = int(first[-1])
     d_all, pdf_all, cd_all = np.zeros((total, 3)), np.zeros(total), np.zeros(total)
     done = np.zeros(total, bool)
-    for group in groups.values():
+    for group in groups:
         dist = luminaires[group[0]].distribution
         index = np.concatenate([np.arange(first[k], first[k] + counts[k]) for k in group])
         d, pdf = dist.directions_from_uniforms(rows[index, :2])
@@ -275,12 +273,18 @@ def _shared_samplers(luminaires, counts) -> list[np.ndarray]:
     i.i.d. from the same density, so giving consecutive ones to each luminaire is the same
     sampling as drawing per luminaire. Stratified samplers stratify per luminaire: not grouped.
     """
+    groups = _distribution_groups(luminaires, counts, lambda d: getattr(d, "sample_directions_stratified", None) is None)
+    return [g for g in groups if g.size > 1]
+
+
+def _distribution_groups(luminaires, counts, takes) -> list[np.ndarray]:
+    """The luminaires with photons whose distribution `takes(distribution)` is true, as index
+    arrays of those sharing one distribution object (in luminaire order)."""
     groups: dict[int, list[int]] = {}
     for k, lum in enumerate(luminaires):
-        dist = lum.distribution
-        if counts[k] > 0 and getattr(dist, "sample_directions_stratified", None) is None:
-            groups.setdefault(id(dist), []).append(k)
-    return [np.asarray(g, np.int64) for g in groups.values() if len(g) > 1]
+        if counts[k] > 0 and takes(lum.distribution):
+            groups.setdefault(id(lum.distribution), []).append(k)
+    return [np.asarray(g, np.int64) for g in groups.values()]
 
 
 def _emit_group(lums, counts, totals, rng):
