@@ -683,6 +683,9 @@ def _reason(method: str, le: Prediction, pm: Prediction | None, target: float | 
     what = f"{100 * target:.3g} %" if target is not None else "its error at the photon budget"
     le_txt = f"local estimation {le.seconds:.3g} s more ({le.photons_needed:,} photons)"
     if pm is None:
+        if target is not None and not le.reaches_target:
+            return (f"local estimation is predicted to need {le.photons_needed:,} photons for {what}, more than the "
+                    "photon limit: it runs to the limit")  # fmt: skip
         return f"local estimation is predicted to reach {what} in {le.seconds:.3g} s ({le.photons_needed:,} photons)"
     pm_txt = f"the photon map {pm.seconds:.3g} s more ({pm.photons_needed:,} photons)"
     if target is not None and not le.reaches_target and not pm.reaches_target:

@@ -245,3 +245,7 @@ def test_automatic_says_when_the_photon_limit_stops_it_short_of_the_target():
         preds = r.stats["automatic"]["predictions"]
         if len(preds) == 2 and not any(p["reaches_target"] for p in preds.values()):
             assert r.stats["automatic"]["reason"].startswith("neither is predicted to reach"), r.stats["automatic"]
+    # the photon map not tried: local estimation alone, its need beyond the limit said as such
+    lim = A._le_layout(_le(v=2.0), 1e-4, 300_000)
+    assert not lim.reaches_target
+    assert A._reason("local_estimation", lim, None, 1e-4).endswith("more than the photon limit: it runs to the limit")
