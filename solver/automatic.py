@@ -424,9 +424,9 @@ def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float]:
     trace's time over its photons carries its per-call set-up (on the paper's room 2.6 us a
     photon, the slope 1.05 us, the photon map's passes of 735,000 photons 0.70 us; on the
     office floor one trace gave 4.1 us against its passes' 0.85 us).
-    The kd-tree (`density.photon_tree`, the photon map's own) is timed on the second trace's hits and
-    scaled by n log n: on Sobolev's planes (10 hits a photon) it is more of a pass than the trace."""
-    from .density import photon_tree
+    The kd-tree and packed rows (`density.photon_rows`, the photon map's own) are timed on the
+    second trace's hits and scaled by n log n: on Sobolev's planes (10 hits a photon) it is more of a pass than the trace."""
+    from .density import photon_rows
     from .photon_tracer import PhotonTracer
     from .threads import resolve_threads
 
@@ -442,7 +442,7 @@ def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float]:
     if h < 2:
         return rate, 0.0
     t3 = time.perf_counter()
-    photon_tree(col.position_m)
+    photon_rows(col.position_m, col.normal, col.flux_lm, col.batch)
     kd = time.perf_counter() - t3
     big = max(int(hits_per_pass), h)
     return rate, kd * (big / h) * math.log(big) / math.log(h)

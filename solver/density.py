@@ -57,18 +57,39 @@ _PROBE_BLOCK = 8192
 MIN_FRACTION = 0.1
 
 
+def _spread_bits(x: np.ndarray) -> np.ndarray:
+    """10-bit integers with two zero bits inserted between their bits (uint32)."""
+    x = x.astype(np.uint32)
+    x = (x | (x << np.uint32(16))) & np.uint32(0x030000FF)
+    x = (x | (x << np.uint32(8))) & np.uint32(0x0300F00F)
+    x = (x | (x << np.uint32(4))) & np.uint32(0x030C30C3)
+    return (x | (x << np.uint32(2))) & np.uint32(0x09249249)
+
+
+_SPREAD_10 = _spread_bits(np.arange(1024))
+
+
 def morton_keys(points: np.ndarray) -> np.ndarray:
-    """30-bit Morton (Z-order) keys of points in their bounding box: a space-filling-curve order."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    q = ((points - lo) / np.maximum(hi - lo, 1e-300) * 1023.0).astype(np.uint64)
+    """30-bit Morton (Z-order) keys (uint32) of points in their bounding box: a space-filling-curve
+    order. Column by column with a table of spread bits (a reduction along axis 0 of an (N, 3)
+    array, and bit twiddling on N x 3 uint64s, took 60 ms for the 16-room floor's 500,000 photons)."""
+    key = np.zeros(points.shape[0], np.uint32)
+    for axis in range(3):
+        col = points[:, axis]
+        if col.size == 0:
+            break
+        lo, hi = float(col.min()), float(col.max())
+        q = ((col - lo) * (1023.0 / max(hi - lo, 1e-300))).astype(np.intp)
+        key |= _SPREAD_10[np.clip(q, 0, 1023)] << np.uint32(axis)
+    return key
 
-    def spread(x):
-        x = (x | (x << np.uint64(16))) & np.uint64(0x030000FF)
-        x = (x | (x << np.uint64(8))) & np.uint64(0x0300F00F)
-        x = (x | (x << np.uint64(4))) & np.uint64(0x030C30C3)
-        return (x | (x << np.uint64(2))) & np.uint64(0x09249249)
 
-    return spread(q[:, 0]) | (spread(q[:, 1]) << np.uint64(1)) | (spread(q[:, 2]) << np.uint64(2))
+def morton_order(points: np.ndarray) -> np.ndarray:
+    """The permutation sorting points by Morton key: two stable 16-bit passes (NumPy sorts 16-bit
+    integers by radix, 3x faster than a 32-bit sort); the same order as a stable sort of the keys."""
+    key = morton_keys(points)
+    order = np.argsort((key & np.uint32(0xFFFF)).astype(np.uint16), kind="stable")
+    return order[np.argsort((key[order] >> np.uint32(16)).astype(np.uint16), kind="stable")]
 
 
 def _radius_chunks(order: np.ndarray, r: np.ndarray, step: int, key: np.ndarray, spread: float = 1.15):
@@ -83,6 +104,19 @@ def _radius_chunks(order: np.ndarray, r: np.ndarray, step: int, key: np.ndarray,
         c = order[lo:hi]
         yield c[np.argsort(key[c], kind="stable")]
         lo = hi
+
+
+def _compact_chunks(key: np.ndarray, r: np.ndarray, step: int, spread: float = 1.5) -> list:
+    """Chunks of points for one dual-tree search each: runs of `step` points along the Morton
+    curve (compact in space: a dual-tree search over points scattered through a building costs
+    several times as much), each split into bands of radii within a factor `spread` (the search
+    bound is the chunk's largest reach: a smaller radius's extra pairs cost up to spread^2)."""
+    order = np.argsort(key, kind="stable")
+    out = []
+    for lo in range(0, order.size, step):
+        run = order[lo : lo + step]
+        out.extend(_radius_chunks(run[np.argsort(r[run], kind="stable")], r, step, key, spread))
+    return out
 
 
 def _chunk(neighbours: int) -> int:
@@ -319,8 +353,19 @@ def _probe_block(idx, caster, positions, normals, reach, phi, triangles_m, tri_i
 
 
 def photon_tree(positions_m: np.ndarray) -> cKDTree:
-    """The kd-tree of a photon map's hits (also timed by the automatic method's probe)."""
+    """The kd-tree of a photon map's hits."""
     return cKDTree(positions_m, leafsize=32, balanced_tree=False, compact_nodes=False)
+
+
+def photon_rows(positions_m, normals, flux_lm, batch) -> tuple[np.ndarray, cKDTree | None]:
+    """A photon map's packed rows (x, y, z, nx, ny, nz, flux, batch) in Morton order, and the
+    kd-tree of their positions (its indices are rows of the pack). Also timed by the automatic
+    method's probe, as a photon map pass's least cost."""
+    pack = np.concatenate([positions_m, normals, flux_lm[:, None], batch[:, None].astype(np.float64)], axis=1)
+    if pack.shape[0] == 0:
+        return pack, None
+    pack = pack[morton_order(pack[:, :3])]
+    return pack, photon_tree(np.ascontiguousarray(pack[:, :3]))
 
 
 class PhotonMap:
@@ -363,12 +408,12 @@ class PhotonMap:
 
     def _build(self):
         """(the packed rows, the kd-tree): one row per photon (position, normal, flux, batch), so a
-        neighbour costs a single gather. The tree is the same whichever thread builds it."""
+        neighbour costs a single gather. The rows are in Morton order and the tree is built on
+        them (its indices are rows of the pack): a chunk of Morton-ordered queries then gathers
+        from a compact range of memory (1.41 -> 1.16 s on the 16-room floor's gather hits, and
+        less memory traffic for two cores to share). The same whichever thread builds it."""
         t = time.perf_counter()
-        pack = np.concatenate(
-            [self.positions, self.normals, self.flux[:, None], self.batch[:, None].astype(np.float64)], axis=1
-        )
-        tree = photon_tree(self.positions) if self.count else None
+        pack, tree = photon_rows(self.positions, self.normals, self.flux, self.batch)
         self._build_s = time.perf_counter() - t
         return pack, tree
 
@@ -407,9 +452,12 @@ class PhotonMap:
         """
         y = np.ascontiguousarray(y, np.float64)
         if rng is None or sample_k >= k:
-            return self._knn_radius(self.tree, self.positions, self.normals, y, n, k, max_radius_m, min_radius_m)
+            pack = self.pack  # the tree's indices are its rows
+            return self._knn_radius(self.tree, pack[:, :3], pack[:, 3:6], y, n, k, max_radius_m, min_radius_m)
         take = rng.random(self.count) < sample_k / k
-        pos, nrm = self.positions[take], self.normals[take]
+        take = np.flatnonzero(take)
+        take = take[morton_order(self.positions[take])]
+        pos, nrm = self.positions[take], self.normals[take]  # in Morton order (see `_build`)
         if pos.shape[0] == 0:
             return np.maximum(np.broadcast_to(np.asarray(max_radius_m, np.float64), (y.shape[0],)), min_radius_m)
         tree = cKDTree(pos, leafsize=16, balanced_tree=False, compact_nodes=False)
@@ -479,6 +527,14 @@ class PhotonMap:
 
         `fraction` normalises each point's kernel (the boundary correction); with `beta` (N, 2)
         too, the kernel is the local-linear boundary kernel (see SurfaceBoundary.linear_correction).
+        `expected_count` (the photons a kernel holds on average) sizes the chunks of points.
+
+        The photons within reach of a chunk's points come from one dual-tree search
+        (`cKDTree.sparse_distance_matrix` between a tree of the chunk's points and the map's):
+        exactly the pairs within the chunk's largest reach, GIL-free. A k-nearest query has to
+        ask for several times the average count (the counts vary 5x between a face and a corner)
+        and ask again where that was short: on the 16-room floor 21 million entries for 4.3
+        million pairs within reach.
         """
         y = np.ascontiguousarray(y, np.float64)
         n_pts = y.shape[0]
@@ -487,45 +543,51 @@ class PhotonMap:
             return out
         r = np.asarray(radii_m, np.float64)
         frac = np.ones(n_pts) if fraction is None else np.asarray(fraction, np.float64)
-        kq = int(2.5 * expected_count + 16)
         key = morton_keys(y)
-        todo = np.argsort(r, kind="stable")
-        while todo.size:
-            chunks = list(_radius_chunks(todo, r, _chunk(kq), key))
-            # chunks are independent (a point's sum does not depend on its chunk): on threads
-            parts = map_blocks(lambda idx, kq=kq: self._estimate_chunk(y, n, r, frac, beta, idx, kq), chunks,
-                               self.workers)  # fmt: skip
-            again = []
-            for idx, keep, sums, truncated, visited in parts:
-                out[idx[keep]] = sums[keep]
-                again.append(idx[truncated])
-                self.neighbours_visited += visited
-            todo = np.concatenate(again) if again else np.zeros(0, np.int64)
-            kq *= 4
+        step = _chunk(int(2.5 * expected_count + 16))
+        chunks = [piece for c in _compact_chunks(key, r, step) for piece in self._split_dense(y, r, c)]
+        # chunks are independent (a point's sum does not depend on its chunk): on threads
+        parts = map_blocks(lambda idx: self._estimate_chunk(y, n, r, frac, beta, idx), chunks, self.workers)
+        for idx, sums, visited in parts:
+            out[idx] = sums
+            self.neighbours_visited += visited
         return out
 
-    def _estimate_chunk(self, y, n, r, frac, beta, idx, kq: int):
-        """One chunk of `estimate`: (idx, complete rows, their (len(idx), batches) sums, rows whose
-        kq nearest photons did not reach their radius (asked again with more), neighbours seen)."""
+    def _reach(self, r: np.ndarray) -> np.ndarray:
+        """How far from a point its kernel's photons can lie: radius r in the plane, tau r off it."""
+        return r * np.sqrt(1.0 + self.tau**2)
+
+    def _split_dense(self, y, r, idx) -> list:
+        """`idx` in pieces of at most about `_ENTRIES_PER_CHUNK` pairs within reach, from the counts
+        of every 64th point's neighbours (a chunk whose radii are capped beside a brighter
+        surface can hold far more pairs than its kernels' photons): memory stays bounded."""
+        if idx.size <= 64:
+            return [idx]
+        probe = idx[:: max(1, idx.size // 64)]
+        counts = self.tree.query_ball_point(y[probe], self._reach(r[probe]) * 1.0001, return_length=True)
+        pieces = int(np.ceil(float(np.mean(counts)) * idx.size / _ENTRIES_PER_CHUNK))
+        if pieces <= 1:
+            return [idx]
+        return np.array_split(idx, pieces)
+
+    def _estimate_chunk(self, y, n, r, frac, beta, idx):
+        """One chunk of `estimate`: (idx, their (len(idx), batches) sums, pairs within the chunk's bound)."""
         ri = r[idx]
-        bound = float(ri.max()) * np.sqrt(1.0 + self.tau**2) * 1.0001
+        reach = self._reach(ri)
         self.check()
-        d, i = self.tree.query(y[idx], k=int(min(kq, self.count)), distance_upper_bound=bound,
-                               workers=block_share(self.workers))  # fmt: skip
-        if d.ndim == 1:
-            d, i = d[:, None], i[:, None]
-        truncated = np.isfinite(d[:, -1]) & (d[:, -1] <= ri * np.sqrt(1.0 + self.tau**2))
-        if kq >= self.count:
-            truncated[:] = False
-        keep = ~truncated
-        # only the neighbours within the point's own reach
-        rows, cols = np.nonzero(d <= (ri * np.sqrt(1.0 + self.tau**2))[:, None])
-        q = self.pack[i[rows, cols]]
+        chunk_tree = cKDTree(y[idx], leafsize=16, balanced_tree=False, compact_nodes=False)
+        pairs = chunk_tree.sparse_distance_matrix(self.tree, float(reach.max()) * 1.0001, output_type="ndarray")
+        visited = int(pairs.size)
+        # only the photons within the point's own reach (the bound is the chunk's largest)
+        rows, dd = pairs["i"], pairs["v"]
+        near = dd <= reach[rows]
+        rows, dd = rows[near], dd[near]
+        q = self.pack[pairs["j"][near]]
+        del pairs
         nr = n[idx][rows]
         yn = np.einsum("ij,ij->i", y[idx], n[idx])
         h = np.einsum("ij,ij->i", q[:, :3], nr) - yn[rows]
         rr = ri[rows]
-        dd = d[rows, cols]
         s2 = (dd * dd - h * h) / (rr * rr)
         ok = (np.abs(h) <= self.tau * rr) & (np.einsum("ij,ij->i", q[:, 3:6], nr) >= self.cos_tol) & (s2 < 1.0)
         w = np.where(ok, kernel_profile(s2, self.kernel) * q[:, 6] / (ri * ri * frac[idx])[rows], 0.0)
@@ -542,4 +604,4 @@ class PhotonMap:
                 w[sel] *= 1.0 - (bi[lin[loc], 0] * ut + bi[lin[loc], 1] * ub)
         slot = rows * self.batches + q[:, 7].astype(np.int64)
         sums = np.bincount(slot, weights=w, minlength=idx.size * self.batches)
-        return idx, keep, sums.reshape(idx.size, self.batches), truncated, int(d.size)
+        return idx, sums.reshape(idx.size, self.batches), visited
