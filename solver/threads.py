@@ -5,10 +5,14 @@ and the piece alone (photon waves, batches, point blocks), and Embree's answers 
 on how a batch of rays is sliced.
 
 Honest counts: `threads=1` means one core. Besides the solver's own pools, numpy's matrix
-products run on OpenBLAS's threads (every core by default). `limit_threads(n)` caps those
-native BLAS pools at n for the duration of a calculation, through the optional
-`threadpoolctl` package (bundled with the Blender extension); without it nothing is capped
-and `THREADPOOL_LIMITS` is False.
+products run on OpenBLAS's threads (every core by default). `limit_threads` caps those native
+BLAS pools at one thread for the duration of a calculation, whatever its thread count, through
+the optional `threadpoolctl` package (bundled with the Blender extension); without it nothing
+is capped and `THREADPOOL_LIMITS` is False. One, not N: the solver's matrix products (local
+estimation's pair kernels) run inside its own N pieces at once, so N BLAS threads each would
+put N^2 threads on N cores, and OpenBLAS's idle threads spin on sched_yield between calls (on
+the 16-room floor, two solver threads: 112,000 sched_yield calls a run, half the run's
+system time).
 
 `map_blocks` runs independent pieces of work (point blocks, photon waves) on a shared pool and
 returns their results in order; inside such a piece `in_block()` is True and the ray caster
@@ -55,8 +59,8 @@ def resolve_threads(threads: int | None) -> int:
 @contextlib.contextmanager
 def limit_threads(threads: int | None):
     """Cap the BLAS pools (OpenBLAS / MKL under numpy and scipy, whatever their threading layer,
-    OpenMP included) at `threads` (0: all cores; a pool already smaller keeps its count) while the
-    block runs; restored afterwards.
+    OpenMP included) at one thread while the block runs (`threads`, the solver's own count, is
+    validated; see the module docstring for why one); restored afterwards.
     Without threadpoolctl: limits nothing.
 
     Only the BLAS libraries: the solver's stack uses no other OpenMP pool, and inside Blender a
@@ -64,9 +68,8 @@ def limit_threads(threads: int | None):
     if _threadpool_limits is None:
         yield
         return
-    n = resolve_threads(threads)
-    # never raise a pool above what it has (e.g. OPENBLAS_NUM_THREADS=1 in the environment)
-    caps = {p["prefix"]: min(n, int(p["num_threads"])) for p in _threadpool_info() if p.get("user_api") == "blas"}
+    resolve_threads(threads)
+    caps = {p["prefix"]: 1 for p in _threadpool_info() if p.get("user_api") == "blas"}
     if not caps:
         yield
         return

@@ -54,7 +54,8 @@ def test_map_blocks_keeps_the_order_and_raises_a_piece_s_error():
 
 
 def test_calculate_caps_the_native_thread_pools(monkeypatch):
-    """threads=1 means one core: OpenBLAS (numpy's and scipy's) runs one thread during the run."""
+    """threads=1 means one core: OpenBLAS (numpy's and scipy's) runs one thread during the run;
+    at threads=2 too (the solver's own two pieces each call BLAS: two threads each would be four)."""
     threadpoolctl = pytest.importorskip("threadpoolctl")
     import solver.api as api
 
@@ -71,7 +72,7 @@ def test_calculate_caps_the_native_thread_pools(monkeypatch):
     calculate(scene, CalculationSettings(method="direct", threads=1))
     calculate(scene, CalculationSettings(method="direct", threads=2))
     assert seen[0] and all(n == 1 for n in seen[0])
-    assert all(n == min(2, b) for n, b in zip(seen[1], before, strict=True))
+    assert seen[1] and all(n == 1 for n in seen[1])
     assert [p["num_threads"] for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas"] == before
 
 
