@@ -58,20 +58,23 @@ from .backends import BACKENDS, open_session
 from .control import ForwardingControl, RunControl, control_or_default
 from .direct import direct_illuminance_at
 from .materials import glossy_intensity
+from .morton import morton_order
 from .near_field import disc_kernel
 from .photon_tracer import PhotonTracer, diffuse_emitters
 from .raytrace import RayCaster
 from .scene import CalculationPoints, Scene, SceneError
 from .threads import resolve_threads
 from .transmission import MirrorPlane, has_panes, image_transmittance, mirror_planes, segment_transmittance
-from .visibility_cull import CELL_FACTOR, BatchCull, build_table, morton_order
+from .visibility_cull import CELL_FACTOR, BatchCull, build_table
 
 _PAIRS_PER_BLOCK = 1 << 20
 #: plane mirrors (and glass planes) local estimation follows by images; each is one more estimate
 MAX_MIRROR_PLANES = 64
 #: what a target error may apply to (LocalEstimationSettings.target_applies_to)
 TARGET_MODES = ("points", "surface means")
-_PAIRS_IN_CACHE = 1 << 15
+#: pairs in one slice of `_block`'s arithmetic (a block's collisions in slices of about this many
+#: pairs); see the comment there
+_PAIRS_IN_SLICE = 1 << 18
 #: collisions of the pilot that sets the far-collision roulette threshold (see _cull_far)
 _PILOT = 512
 #: collisions per point and batch, at least, when visibility culling (the subset comes from what a
@@ -458,9 +461,12 @@ class _ReflectedEstimator:
         xc = x - centre
         x2 = np.einsum("ij,ij->i", xc, xc)[:, None]
         nx_x = np.einsum("ij,ij->i", nx, xc)[:, None]
-        # Collisions in cache-sized slices: fresh large temporaries cost more in page faults
-        # than the arithmetic itself.
-        step = max(256, _PAIRS_IN_CACHE // b)
+        # Collisions in slices of ~262,000 pairs (2 MB a temporary). Much larger, fresh
+        # temporaries cost more in page faults than the arithmetic; much smaller, each of the
+        # slice's ~25 NumPy calls is short, and on N threads every call hands the GIL over: at
+        # 32,768 pairs (the earlier size) the 16-room floor ran 4.54 s on one thread and 2.94 s
+        # on two, at 262,144 pairs 4.28 s and 2.57 s (medians of 3; docs/buildings.md, session 7).
+        step = max(256, _PAIRS_IN_SLICE // b)
         kept_p, kept_m, kept_v = [], [], []
         row_sum, row_count = np.zeros(b), np.zeros(b)
         for c0 in range(0, a.size, step):

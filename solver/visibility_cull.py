@@ -46,20 +46,6 @@ PROBES = 16
 _RAYS_PER_CALL = 1 << 20
 
 
-def morton_order(positions_m: np.ndarray) -> np.ndarray:
-    """A permutation putting points in Z-curve order (10 bits an axis over their bounds)."""
-    p = np.asarray(positions_m, np.float64)
-    if p.shape[0] < 2:
-        return np.arange(p.shape[0])
-    lo, hi = p.min(axis=0), p.max(axis=0)
-    q = ((p - lo) / np.maximum(hi - lo, 1e-12) * 1023.0).astype(np.int64)
-    code = np.zeros(p.shape[0], np.int64)
-    for bit in range(10):
-        for axis in range(3):
-            code |= ((q[:, axis] >> bit) & 1) << (3 * bit + axis)
-    return np.argsort(code, kind="stable")
-
-
 @dataclass
 class VisibilityTable:
     """Which collision keys look visible from each group of (Morton-ordered) points."""
@@ -203,4 +189,4 @@ def build_table(
     return table
 
 
-__all__ = ["CELL_FACTOR", "GROUP_SIZE", "BatchCull", "PROBES", "VisibilityTable", "build_table", "morton_order"]
+__all__ = ["CELL_FACTOR", "GROUP_SIZE", "BatchCull", "PROBES", "VisibilityTable", "build_table"]

@@ -5,7 +5,8 @@ import pytest
 
 from solver.buildings import office_floor
 from solver.local_estimation import LocalEstimationSettings, local_estimation
-from solver.visibility_cull import BatchCull, VisibilityTable, _ranges, morton_order
+from solver.morton import morton_order
+from solver.visibility_cull import BatchCull, VisibilityTable, _ranges
 
 
 class _Offset:
