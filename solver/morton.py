@@ -31,7 +31,7 @@ def morton_keys(points: np.ndarray) -> np.ndarray:
         col = points[:, axis]
         if col.size == 0:
             break
-        lo, hi = float(col.min()), float(col.max())
+        lo, hi = float(col.min()), float(col.max())  # a column at a time: see bounds.py
         q = ((col - lo) / max(hi - lo, 1e-300) * 1023.0).astype(np.intp)
         key |= _SPREAD_10[np.clip(q, 0, 1023)] << np.uint32(axis)
     return key

@@ -29,6 +29,7 @@ import numpy as np
 from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
 
+from .bounds import column_bounds
 from .threads import block_share, resolve_threads, shared_pool
 
 # Relative size of the self-intersection offset: float32 resolves ~6e-8 of a
@@ -71,8 +72,7 @@ class RayCaster:
         self.threads = resolve_threads(threads)
         if self.triangle_count:
             flat = world.reshape(-1, 3)
-            lo = flat.min(axis=0).astype(np.float64)
-            hi = flat.max(axis=0).astype(np.float64)
+            lo, hi = column_bounds(flat)
             scale = float(np.max(hi - lo))
         else:
             lo = hi = np.zeros(3)

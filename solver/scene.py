@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .bounds import column_bounds
 from .materials import Material, MaterialError, TriangleMaterials, luminance
 from .photometry.base import Distribution
 from .photometry.mirror import mirrored, proper_rotation
@@ -152,7 +153,7 @@ class Surfaces:
         if self.count == 0:
             return np.zeros(3), np.zeros(3)
         flat = self.triangles_m.reshape(-1, 3)
-        return flat.min(axis=0).astype(np.float64), flat.max(axis=0).astype(np.float64)
+        return column_bounds(flat)
 
 
 @dataclass(frozen=True)
