@@ -72,19 +72,6 @@ def _radius_chunks(order: np.ndarray, r: np.ndarray, step: int, key: np.ndarray,
         lo = hi
 
 
-def _compact_chunks(key: np.ndarray, r: np.ndarray, step: int, spread: float = 1.5) -> list:
-    """Chunks of points for one dual-tree search each: runs of `step` points along the Morton
-    curve (compact in space: a dual-tree search over points scattered through a building costs
-    several times as much), each split into bands of radii within a factor `spread` (the search
-    bound is the chunk's largest reach: a smaller radius's extra pairs cost up to spread^2)."""
-    order = np.argsort(key, kind="stable")
-    out = []
-    for lo in range(0, order.size, step):
-        run = order[lo : lo + step]
-        out.extend(_radius_chunks(run[np.argsort(r[run], kind="stable")], r, step, key, spread))
-    return out
-
-
 def _chunk(neighbours: int) -> int:
     return max(256, min(_POINTS_PER_CHUNK, _ENTRIES_PER_CHUNK // max(1, neighbours)))
 
@@ -376,8 +363,7 @@ class PhotonMap:
         """(the packed rows, the kd-tree): one row per photon (position, normal, flux, batch), so a
         neighbour costs a single gather. The rows are in Morton order and the tree is built on
         them (its indices are rows of the pack): a chunk of Morton-ordered queries then gathers
-        from a compact range of memory (1.41 -> 1.16 s on the 16-room floor's gather hits, and
-        less memory traffic for two cores to share). The same whichever thread builds it."""
+        from a compact range of memory (see `estimate`). The same whichever thread builds it."""
         t = time.perf_counter()
         pack, tree = photon_rows(self.positions, self.normals, self.flux, self.batch)
         self._build_s = time.perf_counter() - t
@@ -493,14 +479,13 @@ class PhotonMap:
 
         `fraction` normalises each point's kernel (the boundary correction); with `beta` (N, 2)
         too, the kernel is the local-linear boundary kernel (see SurfaceBoundary.linear_correction).
-        `expected_count` (the photons a kernel holds on average) sizes the chunks of points.
 
-        The photons within reach of a chunk's points come from one dual-tree search
-        (`cKDTree.sparse_distance_matrix` between a tree of the chunk's points and the map's):
-        exactly the pairs within the chunk's largest reach, GIL-free. A k-nearest query has to
-        ask for several times the average count (the counts vary 5x between a face and a corner)
-        and ask again where that was short: on the 16-room floor 21 million entries for 4.3
-        million pairs within reach.
+        The neighbours come from k-nearest queries in chunks of points with radii within 15 %
+        (one search bound fits the chunk), each chunk in Morton order, from a map whose rows are
+        in Morton order (`_build`): 1.40 -> 1.11 s on the paper's room's gather hits, 1.25 ->
+        1.18 s on the 16-room floor's. (A dual-tree search for exactly the pairs within reach,
+        `cKDTree.sparse_distance_matrix` per chunk, was faster on the floor, 0.93 s, and slower
+        on the room, 1.6-2.0 s, whatever the chunking: not used.)
         """
         y = np.ascontiguousarray(y, np.float64)
         n_pts = y.shape[0]
@@ -509,51 +494,45 @@ class PhotonMap:
             return out
         r = np.asarray(radii_m, np.float64)
         frac = np.ones(n_pts) if fraction is None else np.asarray(fraction, np.float64)
+        kq = int(2.5 * expected_count + 16)
         key = morton_keys(y)
-        step = _chunk(int(2.5 * expected_count + 16))
-        chunks = [piece for c in _compact_chunks(key, r, step) for piece in self._split_dense(y, r, c)]
-        # chunks are independent (a point's sum does not depend on its chunk): on threads
-        parts = map_blocks(lambda idx: self._estimate_chunk(y, n, r, frac, beta, idx), chunks, self.workers)
-        for idx, sums, visited in parts:
-            out[idx] = sums
-            self.neighbours_visited += visited
+        todo = np.argsort(r, kind="stable")
+        while todo.size:
+            chunks = list(_radius_chunks(todo, r, _chunk(kq), key))
+            # chunks are independent (a point's sum does not depend on its chunk): on threads
+            parts = map_blocks(lambda idx, kq=kq: self._estimate_chunk(y, n, r, frac, beta, idx, kq), chunks,
+                               self.workers)  # fmt: skip
+            again = []
+            for idx, keep, sums, truncated, visited in parts:
+                out[idx[keep]] = sums[keep]
+                again.append(idx[truncated])
+                self.neighbours_visited += visited
+            todo = np.concatenate(again) if again else np.zeros(0, np.int64)
+            kq *= 4
         return out
 
-    def _reach(self, r: np.ndarray) -> np.ndarray:
-        """How far from a point its kernel's photons can lie: radius r in the plane, tau r off it."""
-        return r * np.sqrt(1.0 + self.tau**2)
-
-    def _split_dense(self, y, r, idx) -> list:
-        """`idx` in pieces of at most about `_ENTRIES_PER_CHUNK` pairs within reach, from the counts
-        of every 64th point's neighbours (a chunk whose radii are capped beside a brighter
-        surface can hold far more pairs than its kernels' photons): memory stays bounded."""
-        if idx.size <= 64:
-            return [idx]
-        probe = idx[:: max(1, idx.size // 64)]
-        counts = self.tree.query_ball_point(y[probe], self._reach(r[probe]) * 1.0001, return_length=True)
-        pieces = int(np.ceil(float(np.mean(counts)) * idx.size / _ENTRIES_PER_CHUNK))
-        if pieces <= 1:
-            return [idx]
-        return np.array_split(idx, pieces)
-
-    def _estimate_chunk(self, y, n, r, frac, beta, idx):
-        """One chunk of `estimate`: (idx, their (len(idx), batches) sums, pairs within the chunk's bound)."""
+    def _estimate_chunk(self, y, n, r, frac, beta, idx, kq: int):
+        """One chunk of `estimate`: (idx, complete rows, their (len(idx), batches) sums, rows whose
+        kq nearest photons did not reach their radius (asked again with more), neighbours seen)."""
         ri = r[idx]
-        reach = self._reach(ri)
+        bound = float(ri.max()) * np.sqrt(1.0 + self.tau**2) * 1.0001
         self.check()
-        chunk_tree = cKDTree(y[idx], leafsize=16, balanced_tree=False, compact_nodes=False)
-        pairs = chunk_tree.sparse_distance_matrix(self.tree, float(reach.max()) * 1.0001, output_type="ndarray")
-        visited = int(pairs.size)
-        # only the photons within the point's own reach (the bound is the chunk's largest)
-        rows, dd = pairs["i"], pairs["v"]
-        near = dd <= reach[rows]
-        rows, dd = rows[near], dd[near]
-        q = self.pack[pairs["j"][near]]
-        del pairs
+        d, i = self.tree.query(y[idx], k=int(min(kq, self.count)), distance_upper_bound=bound,
+                               workers=block_share(self.workers))  # fmt: skip
+        if d.ndim == 1:
+            d, i = d[:, None], i[:, None]
+        truncated = np.isfinite(d[:, -1]) & (d[:, -1] <= ri * np.sqrt(1.0 + self.tau**2))
+        if kq >= self.count:
+            truncated[:] = False
+        keep = ~truncated
+        # only the neighbours within the point's own reach
+        rows, cols = np.nonzero(d <= (ri * np.sqrt(1.0 + self.tau**2))[:, None])
+        q = self.pack[i[rows, cols]]
         nr = n[idx][rows]
         yn = np.einsum("ij,ij->i", y[idx], n[idx])
         h = np.einsum("ij,ij->i", q[:, :3], nr) - yn[rows]
         rr = ri[rows]
+        dd = d[rows, cols]
         s2 = (dd * dd - h * h) / (rr * rr)
         ok = (np.abs(h) <= self.tau * rr) & (np.einsum("ij,ij->i", q[:, 3:6], nr) >= self.cos_tol) & (s2 < 1.0)
         w = np.where(ok, kernel_profile(s2, self.kernel) * q[:, 6] / (ri * ri * frac[idx])[rows], 0.0)
@@ -570,4 +549,4 @@ class PhotonMap:
                 w[sel] *= 1.0 - (bi[lin[loc], 0] * ut + bi[lin[loc], 1] * ub)
         slot = rows * self.batches + q[:, 7].astype(np.int64)
         sums = np.bincount(slot, weights=w, minlength=idx.size * self.batches)
-        return idx, sums.reshape(idx.size, self.batches), visited
+        return idx, keep, sums.reshape(idx.size, self.batches), truncated, int(d.size)

@@ -1,6 +1,7 @@
 """The photon map's kernel sums (`PhotonMap.estimate`) against a brute-force sum over every
-(point, photon) pair: the dual-tree search in Morton-compact chunks must find exactly the
-photons within each point's reach, whatever the chunking, the radii's spread or the threads."""
+(point, photon) pair: the k-nearest queries on the Morton-ordered map, asked again where a
+point's neighbours reach past k, must find exactly the photons within each point's reach,
+whatever the chunking, the radii's spread or the threads."""
 
 from __future__ import annotations
 
@@ -56,7 +57,8 @@ def _brute_force(pos, nrm, flux, batch, batches, y, n, r, frac, beta, tau, cos_t
 @pytest.mark.parametrize("entries", [None, 1 << 12])
 def test_kernel_sums_equal_a_brute_force_sum_over_every_pair(monkeypatch, entries):
     """Exact to rounding (1e-12 of the largest sum) for threads 1 and 2, which agree bit for bit;
-    with a small chunk budget (1 << 12 pairs) the dense chunks are split and nothing changes."""
+    with a small chunk budget (1 << 12 entries: chunks of 256 points) nothing changes. The points
+    beside the dense patch have more neighbours than the first query asks for (asked again)."""
     if entries is not None:
         monkeypatch.setattr(density, "_ENTRIES_PER_CHUNK", entries)
     rng = np.random.default_rng(11)
@@ -67,27 +69,10 @@ def test_kernel_sums_equal_a_brute_force_sum_over_every_pair(monkeypatch, entrie
     for workers in (1, 2):
         pmap = PhotonMap(pos, nrm, flux, batch, 3, workers=workers)
         outs.append(pmap.estimate(y, n, r, frac, expected_count=32.0, beta=beta))
-        # every pair within a chunk's bound was visited, no fewer than the pairs within reach
+        # every pair within reach was among the entries queried
         assert pmap.neighbours_visited >= int(np.count_nonzero(ref))
     assert np.array_equal(outs[0], outs[1])
     scale = float(np.abs(ref).max())
     assert np.max(np.abs(outs[0] - ref)) <= 1e-12 * scale
     # the patch's side really is dense: its points' sums come from far more photons
     assert np.count_nonzero(ref[50:80]) > 0
-
-
-def test_dense_chunks_are_split_to_the_pair_budget(monkeypatch):
-    """`_split_dense` cuts a chunk into pieces of about `_ENTRIES_PER_CHUNK` pairs (from counts at
-    every 64th point), and leaves a light chunk whole."""
-    rng = np.random.default_rng(5)
-    pos, nrm, flux, batch = _scene(rng)
-    y, _, r, _, _ = _points(rng)
-    pmap = PhotonMap(pos, nrm, flux, batch, 3)
-    idx = np.arange(y.shape[0])
-    counts = pmap.tree.query_ball_point(y, pmap._reach(r) * 1.0001, return_length=True)
-    monkeypatch.setattr(density, "_ENTRIES_PER_CHUNK", int(counts.sum()) * 4)
-    assert len(pmap._split_dense(y, r, idx)) == 1
-    monkeypatch.setattr(density, "_ENTRIES_PER_CHUNK", max(1, int(counts.sum()) // 8))
-    pieces = pmap._split_dense(y, r, idx)
-    assert 4 <= len(pieces) <= 16
-    assert np.array_equal(np.concatenate(pieces), idx)
