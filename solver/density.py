@@ -406,10 +406,10 @@ class PhotonMap:
         if rng is None or sample_k >= k:
             pack = self.pack  # the tree's indices are its rows
             return self._knn_radius(self.tree, pack[:, :3], pack[:, 3:6], y, n, k, max_radius_m, min_radius_m)
-        take = rng.random(self.count) < sample_k / k
-        take = np.flatnonzero(take)
-        take = take[morton_order(self.positions[take])]
-        pos, nrm = self.positions[take], self.normals[take]  # in Morton order (see `_build`)
+        take = np.flatnonzero(rng.random(self.count) < sample_k / k)
+        pos = self.positions[take]
+        order = morton_order(pos)
+        pos, nrm = pos[order], self.normals[take[order]]  # in Morton order (see `_build`)
         if pos.shape[0] == 0:
             return np.maximum(np.broadcast_to(np.asarray(max_radius_m, np.float64), (y.shape[0],)), min_radius_m)
         tree = cKDTree(pos, leafsize=16, balanced_tree=False, compact_nodes=False)

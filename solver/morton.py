@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .bounds import column_bounds
+
 
 def _spread_bits(x: np.ndarray) -> np.ndarray:
     """10-bit integers with two zero bits inserted between their bits (uint32)."""
@@ -27,12 +29,11 @@ def morton_keys(points: np.ndarray) -> np.ndarray:
     array, and bit twiddling on N x 3 uint64s, took 60 ms for the 16-room floor's 500,000 photons)."""
     points = np.asarray(points, np.float64)
     key = np.zeros(points.shape[0], np.uint32)
+    if points.shape[0] == 0:
+        return key
+    lo, hi = column_bounds(points)
     for axis in range(3):
-        col = points[:, axis]
-        if col.size == 0:
-            break
-        lo, hi = float(col.min()), float(col.max())  # a column at a time: see bounds.py
-        q = ((col - lo) / max(hi - lo, 1e-300) * 1023.0).astype(np.intp)
+        q = ((points[:, axis] - lo[axis]) / max(hi[axis] - lo[axis], 1e-300) * 1023.0).astype(np.intp)
         key |= _SPREAD_10[np.clip(q, 0, 1023)] << np.uint32(axis)
     return key
 
