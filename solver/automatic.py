@@ -25,7 +25,10 @@ pilot computes is thrown away that the final run could use:
    by its tracing alone), and it is stopped at that share of the time at `PREDICT_FACTOR` x
    the need (`_Budgeted`). After the pass, `pm_plan` predicts the passes still to come
    (the PPPM law, pass p's variance v / (m s_p^2), v from the pass's points pooled over 8
-   neighbours), each as long as the first. It goes on if predicted faster than local
+   neighbours), each as long as the first. Once final gathering is set up (its sites known),
+   a first pass whose least cost (`pm_first_pass_s`: photons, kd-tree, a gather ray, the
+   tangent boundary probes and a k-nearest query at every site) would run past that share is not begun (on the
+   64-room floor that saved the 3.3 s a first pass stopped at its budget cost). It goes on if predicted faster than local
    estimation by more than `TIE_MARGIN` (remaining seconds: what the pilots cost is spent
    either way), local estimation taken at its largest need factor; else it stops.
 3. Otherwise local estimation's final run on the prepared run, with the target, stopping once
@@ -96,6 +99,8 @@ NEED_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
 PREDICT_FACTOR = 2.0
 #: photons (x 2 batches) of the timed photon trace
 TRACE_PROBE = 16_000
+#: sites of the timed k-nearest query (trace_probe)
+SITE_PROBE = 2_000
 #: draws of the stopping rule's noise (noisy_worst_variance)
 SIM_DRAWS = 33
 
@@ -128,6 +133,10 @@ class Pilot:
     #: first's (bigger batches can be more efficient per photon: quasi-random chains, a finer
     #: visibility table; or less: collision subsets); 1 = the same
     variance_ratio: float = 1.0
+    #: local estimation's pilot: seconds a site of a k-nearest query with the photon map's k for
+    #: gather hits (every thread), timed on the trace probe's hits: the least of a site's density
+    #: estimate
+    per_site_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -286,6 +295,20 @@ def predict(pilot: Pilot, target: float | None, limit: int) -> Prediction:
     return Prediction(pilot.method, ask, need, sec, err, need <= limit, extra)
 
 
+def pm_first_pass_s(pilot: Pilot, photons_per_pass: int, sites: int, probe_directions: int) -> float:
+    """The least a photon map's first pass costs once its final gathering is set up (seconds):
+    tracing its photons, the kd-tree of their hits (`per_pass_s`), and at each of its `sites`
+    (gather hits and points) a gather ray, `probe_directions` tangent boundary probes, each a
+    ray at the tracer's cost per ray (`per_photon_s` / (1 + hits a photon)), and a k-nearest
+    query (`per_site_s`). Not in it: the boundary probes at open edges and the rest of the
+    density estimate. Measured: on the 64-room floor (327,680 sites) the probes took 3.3 s and
+    the density stage 2.4 s, on the paper's room (37,872 sites) 0.16 s and 1.1 s."""
+    hits_per_photon = PM_HITS_PER_PASS / max(pilot.pass_photons, 1)
+    ray_s = pilot.per_photon_s / (1.0 + hits_per_photon)
+    trace = pilot.per_photon_s * photons_per_pass + pilot.per_pass_s
+    return trace + float(sites) * (ray_s * (1 + int(probe_directions)) + pilot.per_site_s)
+
+
 def noisy_worst_variance(variance_per_photon: np.ndarray, dof: int, seed: int) -> float:
     """The variance per photon v at which a run's stopping rule is met at about N = v / t^2.
 
@@ -385,11 +408,11 @@ def local_estimation_pilot(prepared, s, control, threads: int) -> Pilot:
     # times are mostly their per-call set-up: 64 us a photon on the office floor), and the
     # photon map's kd-tree of a pass
     pass_photons = int(PM_HITS_PER_PASS / max(r.collisions / max(r.photons, 1), 1e-3))
-    trace_s, kd_s = trace_probe(prepared.scene, s, prepared.caster, PM_HITS_PER_PASS)
+    trace_s, kd_s, site_s = trace_probe(prepared.scene, s, prepared.caster, PM_HITS_PER_PASS)
     n_b = SECOND_SIZE * n_a
     return Pilot(
         "local_estimation", r.photons, r.seconds, 0.0, trace_s, kd_s, v, worst, pass_photons,
-        (n_a, n_b), (t_a, t_a + trace_s * (n_b - n_a)), 1.0,
+        (n_a, n_b), (t_a, t_a + trace_s * (n_b - n_a)), 1.0, site_s,
     ), r  # fmt: skip
 
 
@@ -415,10 +438,11 @@ def refine_pilot(prepared, s, control, pilot: Pilot, first) -> tuple[Pilot, obje
     return refined, st_b, r2
 
 
-def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float]:
+def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float, float]:
     """(seconds per photon of the photon tracer on this scene, every thread; seconds of the kd-tree
-    of a photon map pass's `hits_per_pass` hits), timed: the least a local estimation batch grows
-    by per photon, and with the kd-tree a photon map pass's least cost.
+    of a photon map pass's `hits_per_pass` hits; seconds a site of a k-nearest query), timed: the
+    least a local estimation batch grows by per photon, and with the kd-tree and the query at
+    each site a photon map pass's least cost (`pm_first_pass_s`).
 
     The rate is the slope between traces of 2 x TRACE_PROBE / 4 and 2 x TRACE_PROBE photons: one
     trace's time over its photons carries its per-call set-up (on the paper's room 2.6 us a
@@ -427,6 +451,7 @@ def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float]:
     The kd-tree and packed rows (`density.photon_rows`, the photon map's own) are timed on the
     second trace's hits and scaled by n log n: on Sobolev's planes (10 hits a photon) it is more of a pass than the trace."""
     from .density import photon_rows
+    from .photon_map import PhotonMapSettings
     from .photon_tracer import PhotonTracer
     from .threads import resolve_threads
 
@@ -440,12 +465,20 @@ def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float]:
     rate = max(((t2 - t1) - (t1 - t0)) / (2 * (TRACE_PROBE - small)), 0.25 * (t2 - t1) / (2 * TRACE_PROBE))
     h = int(col.position_m.shape[0])
     if h < 2:
-        return rate, 0.0
+        return rate, 0.0, 0.0
     t3 = time.perf_counter()
-    photon_rows(col.position_m, col.normal, col.flux_lm, col.batch)
+    pack, tree = photon_rows(col.position_m, col.normal, col.flux_lm, col.batch)
     kd = time.perf_counter() - t3
     big = max(int(hits_per_pass), h)
-    return rate, kd * (big / h) * math.log(big) / math.log(h)
+    # the k nearest of hits themselves (sites of a pass lie on surfaces, as hits do): on 50,000-
+    # 64,000 hits 7 us a site on two threads, where the density stage's own cost was 7 us (the
+    # 64-room floor) to 27 us (the paper's room) a site
+    k = min(PhotonMapSettings.photons_per_kernel, h)
+    q = pack[:: max(1, h // SITE_PROBE), :3][:SITE_PROBE]
+    t4 = time.perf_counter()
+    tree.query(q, k=k, workers=resolve_threads(s.threads))
+    site = (time.perf_counter() - t4) / max(q.shape[0], 1)
+    return rate, kd * (big / h) * math.log(big) / math.log(h), site
 
 
 def _surface_means(scene, r) -> dict:
@@ -566,6 +599,21 @@ def calculate_automatic(scene, s, control, caster, start):
             guard = _Budgeted(control.stage(0.1, 1.0), budget)
             pm_t0 = time.perf_counter()
 
+            def setup(info):
+                # final gathering's set-up is done: its sites are known, so is the first pass's
+                # least cost (`pm_first_pass_s`); one predicted past its budget is not begun
+                nonlocal note
+                least = pm_first_pass_s(le_pilot, info["photons_per_pass"], info["sites"], info["probe_directions"])
+                spent = time.perf_counter() - pm_t0
+                pilots["photon_map"] = {"sites": int(info["sites"]), "setup_s": round(spent, 3),
+                                        "first_pass_least_s": round(least, 3)}  # fmt: skip
+                if spent + least > budget:
+                    note = (f"the photon map's first pass was not begun: at least {least:.3g} s (its photons, the "
+                            f"kd-tree, and gather rays, boundary probes and neighbour queries at {int(info['sites']):,} sites) after "
+                            f"{spent:.2g} s of set-up, past {budget:.3g} s ({100 * PM_PILOT_SHARE:.0f} % of local "
+                            f"estimation's predicted {le_pred.seconds:.3g} s at best)")  # fmt: skip
+                    raise _Abandon()
+
             def decide(info):
                 nonlocal pm_pilot_s
                 if "photon_map" in preds:  # decided at the first pass
@@ -573,9 +621,9 @@ def calculate_automatic(scene, s, control, caster, start):
                 pm_pilot_s = time.perf_counter() - pm_t0
                 info = dict(info, target_applies_to=s.target_applies_to)
                 pred = pm_plan(info, target, limits["photon_map"], s.seed)
-                pilots["photon_map"] = {"first_pass_s": round(float(info["passes_s"]), 3),
-                                        "setup_s": round(float(info["setup_s"]), 3),
-                                        "photons_per_pass": int(info["photons_per_pass"])}  # fmt: skip
+                pilots["photon_map"] = dict(pilots.get("photon_map", {}), first_pass_s=round(float(info["passes_s"]), 3),
+                                            setup_s=round(float(info["setup_s"]), 3),
+                                            photons_per_pass=int(info["photons_per_pass"]))  # fmt: skip
                 preds["photon_map"] = pred
                 if _pm_wins(le_pred, pred, target):
                     guard.lift()
@@ -584,7 +632,7 @@ def calculate_automatic(scene, s, control, caster, start):
 
             try:
                 pm_result = pm_module.calculate(scene, pm_api, guard, caster=caster, direct_lux=prep.direct_lux(),
-                                                checkpoint=decide)  # fmt: skip
+                                                checkpoint=decide, setup_checkpoint=setup)  # fmt: skip
             except _Deadline:
                 pm_pilot_s = time.perf_counter() - pm_t0
                 note = (f"the photon map's first pass ran past {budget:.3g} s ({100 * PM_PILOT_SHARE:.0f} % of local "
@@ -701,4 +749,5 @@ def _reason(method: str, le: Prediction, pm: Prediction | None, target: float | 
     return f"after the photon map's first pass, local estimation is predicted to reach {what} first: {le_txt}, against {pm_txt}"
 
 
-__all__ = ["Pilot", "Prediction", "calculate_automatic", "le_plan", "noisy_worst_variance", "pm_plan", "predict"]
+__all__ = ["Pilot", "Prediction", "calculate_automatic", "le_plan", "noisy_worst_variance", "pm_first_pass_s", "pm_plan",
+           "predict"]

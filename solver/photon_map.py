@@ -581,7 +581,8 @@ class _Gather:
 
 
 def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=None, averages=None,
-           surface_averages=None, caster: RayCaster | None = None, direct_lux=None, checkpoint=None):  # fmt: skip
+           surface_averages=None, caster: RayCaster | None = None, direct_lux=None, checkpoint=None,
+           setup_checkpoint=None):  # fmt: skip
     """The progressive loop shared by `photon_map` and `surface_illuminance`.
 
     `averages` / `surface_averages`: {name: weights over the calculation points / the surface
@@ -590,6 +591,9 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
     local estimation pilot did), else computed here. `checkpoint(info)`: called after every pass
     from `min_passes` on that does not end the run, with what the run has measured (the
     automatic method decides there whether to go on; it raises to stop the run).
+    `setup_checkpoint(info)`: called once with final gathering, after its set-up and before pass
+    1's photons, with the sites a pass estimates at (the automatic method predicts the first
+    pass's cost from them; it raises to stop the run before that pass is paid for).
     """
     start = time.perf_counter()
     run = _Run(scene, s, control, caster)
@@ -645,6 +649,12 @@ def _solve(scene: Scene, s: PhotonMapSettings, control, gather: bool, surface=No
     factors = radius_factors(max_passes, s.alpha)
     pass_streams = run.streams[0].spawn(max_passes)  # pass p's photons: the same whatever the pass count
     n_rec = g.records.size if gather else 0
+    if setup_checkpoint is not None and gather:
+        point_sites = sites["points"].positions.shape[0] if "points" in sites else 0
+        setup_checkpoint({
+            "photons_per_pass": m, "records": int(n_rec), "sites": int(n_rec * g.cells + point_sites),
+            "probe_directions": int(s.boundary_directions), "setup_s": time.perf_counter() - start,
+        })  # fmt: skip
     acc = {
         "total": np.zeros(n_pts), "refl": np.zeros(n_pts), "dir": np.zeros(n_pts), "var": np.zeros(n_pts),
         "vg": np.zeros(n_rec), "cell": np.zeros((n_rec, g.cells)) if gather and not s.gather_refresh else None,
@@ -822,6 +832,7 @@ def photon_map(
     caster: RayCaster | None = None,
     direct_lux: np.ndarray | None = None,
     checkpoint=None,
+    setup_checkpoint=None,
 ) -> PhotonMapResult:
     """Illuminance at the scene's calculation points by progressive photon maps with final gathering.
 
@@ -830,8 +841,8 @@ def photon_map(
     `surface_points` = (positions, normals[, triangles]): values on the scene's surfaces from
     the same passes (see `surface_illuminance`; direct light from the map, or exact in the
     indirect variant) in `result.surface`, with `surface_averages` over them. `caster`: a
-    RayCaster of the scene's surfaces to reuse (else one is built). `direct_lux`, `checkpoint`:
-    see `_solve` (the automatic method's).
+    RayCaster of the scene's surfaces to reuse (else one is built). `direct_lux`, `checkpoint`,
+    `setup_checkpoint`: see `_solve` (the automatic method's).
     """
     s = (settings or PhotonMapSettings()).validated()
     control = control_or_default(control)
@@ -853,7 +864,8 @@ def photon_map(
         surface = prepared.site_args(mode)
         surface_averages = prepared.weights(surface_averages)
     out = _solve(scene, s, control, gather=True, surface=surface, averages=averages,
-                 surface_averages=surface_averages, caster=caster, direct_lux=direct_lux, checkpoint=checkpoint)  # fmt: skip
+                 surface_averages=surface_averages, caster=caster, direct_lux=direct_lux, checkpoint=checkpoint,
+                 setup_checkpoint=setup_checkpoint)  # fmt: skip
     total, refl, dirmap, se = out["gather"]
     seconds = time.perf_counter() - out["start"]
     return PhotonMapResult(
@@ -984,14 +996,15 @@ def settings_from(settings) -> PhotonMapSettings:
 
 
 def calculate(scene: Scene, settings, control: RunControl | None = None, caster: RayCaster | None = None,
-              direct_lux: np.ndarray | None = None, checkpoint=None):  # fmt: skip
+              direct_lux: np.ndarray | None = None, checkpoint=None, setup_checkpoint=None):  # fmt: skip
     """The API's entry point: `api.calculate` with method "photon_map" calls this (with its caster;
-    the automatic method with `direct_lux` and `checkpoint`, see `_solve`)."""
+    the automatic method with `direct_lux`, `checkpoint` and `setup_checkpoint`, see `_solve`)."""
     from .api import CalculationResult
 
     start = time.perf_counter()
     s = settings_from(settings)
-    r = photon_map(scene, s, control, caster=caster, direct_lux=direct_lux, checkpoint=checkpoint)
+    r = photon_map(scene, s, control, caster=caster, direct_lux=direct_lux, checkpoint=checkpoint,
+                   setup_checkpoint=setup_checkpoint)
     return CalculationResult(
         r.illuminance_lux, r.direct_lux, r.standard_error_lux, "photon_map", r.photons, s.seed,
         time.perf_counter() - start, r.stop_reason,

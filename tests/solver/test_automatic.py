@@ -249,3 +249,43 @@ def test_automatic_says_when_the_photon_limit_stops_it_short_of_the_target():
     lim = A._le_layout(_le(v=2.0), 1e-4, 300_000)
     assert not lim.reaches_target
     assert A._reason("local_estimation", lim, None, 1e-4).endswith("more than the photon limit: it runs to the limit")
+
+
+def test_photon_map_first_pass_is_not_begun_when_its_least_cost_is_past_its_budget(monkeypatch):
+    """Once final gathering is set up, the first pass's least cost (`pm_first_pass_s`, from its
+    sites) decides: past the pilot's budget the pass is not begun and the reason says so; within
+    it the pass runs as the photon map's pilot. (The early check on the pass's photons alone is
+    lifted here: on Sobolev's planes it keeps the photon map from being tried at all.)"""
+    scene = sobolev_planes(radii_m=RADII[::4])
+    s = CalculationSettings(method="automatic", photons=2_000_000, target_relative_error=0.05, seed=1)
+    monkeypatch.setattr(A, "PM_PILOT_SHARE", 1e6)
+    seen = []
+
+    def least(pilot, photons_per_pass, sites, directions, cost):
+        seen.append((photons_per_pass, sites, directions))
+        return cost
+
+    monkeypatch.setattr(A, "pm_first_pass_s", lambda *a: least(*a, math.inf))
+    r = calculate(scene, s)
+    info = r.stats["automatic"]
+    (m, sites, directions), = seen
+    assert r.method == "local_estimation" and "first pass was not begun" in info["reason"], info["reason"]
+    assert f"{sites:,} sites" in info["reason"] and info["pilots"]["photon_map"]["sites"] == sites > 0
+    assert "first_pass_s" not in info["pilots"]["photon_map"] and "photon_map" not in info["predictions"]
+    seen.clear()
+    monkeypatch.setattr(A, "pm_first_pass_s", lambda *a: least(*a, 0.0))
+    r = calculate(scene, s)
+    info = r.stats["automatic"]
+    # begun: it ended the run (its first pass met 5 %) or was decided on after it
+    assert len(seen) == 1 and "not begun" not in info["reason"]
+    assert r.method == "photon_map" or info["pilots"]["photon_map"]["first_pass_s"] > 0.0
+
+
+def test_pm_first_pass_least_cost_adds_the_sites_rays_and_queries():
+    """Tracing and the kd-tree, plus per site a gather ray and the tangent probes at the tracer's
+    cost per ray (its cost per photon over the rays a photon casts: 1 + hits a photon), and a
+    k-nearest query."""
+    p = dataclasses.replace(_le(trace=3e-6), per_pass_s=0.4, pass_photons=A.PM_HITS_PER_PASS // 2, per_site_s=7e-6)
+    base = A.pm_first_pass_s(p, 1_000_000, 0, 16)
+    assert base == pytest.approx(3.0 + 0.4, rel=1e-12)
+    assert A.pm_first_pass_s(p, 1_000_000, 100_000, 16) - base == pytest.approx(1e5 * (17 * 1e-6 + 7e-6), rel=1e-12)
