@@ -9,7 +9,8 @@ pilot computes is thrown away that the final run could use:
    own); its pilots and its final run are stages on it, so its fixed part is paid once.
    * Its first pilot: `PILOT_BATCHES` batches of `pilot_photons` / `PILOT_BATCHES` (own seed):
      variance per photon and the time of a batch; timed photon traces (`trace_probe`, every
-     thread) give the tracing rate and the photon map's kd-tree time of a pass.
+     thread) give the tracing rate, and where the photon map may be tried (`map_probe`) the
+     kd-tree time of a pass and a site's neighbour query on the traces' hits.
    * Its second pilot (only where local estimation runs, after step 2): `SECOND_BATCHES`
      batches of 16x the first size (a batch's time and mean variance at a second size:
      `le_batch_seconds`, `le_variance`), seeded as the final run's
@@ -99,7 +100,7 @@ NEED_FACTORS = (0.25, 0.5, 1.0, 2.0, 4.0)
 PREDICT_FACTOR = 2.0
 #: photons (x 2 batches) of the timed photon trace
 TRACE_PROBE = 16_000
-#: sites of the timed k-nearest query (trace_probe)
+#: sites of the timed k-nearest query (map_probe)
 SITE_PROBE = 2_000
 #: draws of the stopping rule's noise (noisy_worst_variance)
 SIM_DRAWS = 33
@@ -390,12 +391,14 @@ def _le_stage(prepared, control, photons_per_batch: int, batches: int, seed: int
     return st, prepared.run(st, control)
 
 
-def local_estimation_pilot(prepared, s, control, threads: int) -> Pilot:
+def local_estimation_pilot(prepared, s, control, threads: int) -> tuple[Pilot, object, object]:
     """Local estimation's first pilot stage on a prepared run (its fixed part already paid, and
     shared with the final run): `PILOT_BATCHES` batches of `pilot_photons` / `PILOT_BATCHES`,
     their variance and the time of a batch. The batch time at larger sizes is not measured yet:
     the pilot holds the least it can be (the first size's time plus the photons' tracing), so
-    its prediction is local estimation's most optimistic one (`refine_pilot` measures it)."""
+    its prediction is local estimation's most optimistic one (`refine_pilot` measures it).
+    Returns (the pilot, the stage's result, the trace probe's collisions for `map_probe`); the
+    pilot's photon map costs (`per_pass_s`, `per_site_s`) are 0 until `map_probe` times them."""
     n0 = pilot_photons(s.photons)
     n_a = n0 // PILOT_BATCHES
     _, r = _le_stage(prepared, control, n_a, PILOT_BATCHES, _pilot_seed(s.seed, 0))
@@ -405,15 +408,14 @@ def local_estimation_pilot(prepared, s, control, threads: int) -> Pilot:
     worst = float(np.sqrt(np.quantile(v_k, WORST_QUANTILE) / max(r.photons, 1))) if v_k.size else 0.0
     v = noisy_worst_variance(v_k, 7, s.seed)
     # tracing throughput, timed on its own with every thread (the small batches' own tracing
-    # times are mostly their per-call set-up: 64 us a photon on the office floor), and the
-    # photon map's kd-tree of a pass
+    # times are mostly their per-call set-up: 64 us a photon on the office floor)
     pass_photons = int(PM_HITS_PER_PASS / max(r.collisions / max(r.photons, 1), 1e-3))
-    trace_s, kd_s, site_s = trace_probe(prepared.scene, s, prepared.caster, PM_HITS_PER_PASS)
+    trace_s, probe = trace_probe(prepared.scene, s, prepared.caster)
     n_b = SECOND_SIZE * n_a
     return Pilot(
-        "local_estimation", r.photons, r.seconds, 0.0, trace_s, kd_s, v, worst, pass_photons,
-        (n_a, n_b), (t_a, t_a + trace_s * (n_b - n_a)), 1.0, site_s,
-    ), r  # fmt: skip
+        "local_estimation", r.photons, r.seconds, 0.0, trace_s, 0.0, v, worst, pass_photons,
+        (n_a, n_b), (t_a, t_a + trace_s * (n_b - n_a)), 1.0, 0.0,
+    ), r, probe  # fmt: skip
 
 
 def refine_pilot(prepared, s, control, pilot: Pilot, first) -> tuple[Pilot, object, object]:
@@ -438,20 +440,15 @@ def refine_pilot(prepared, s, control, pilot: Pilot, first) -> tuple[Pilot, obje
     return refined, st_b, r2
 
 
-def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float, float]:
-    """(seconds per photon of the photon tracer on this scene, every thread; seconds of the kd-tree
-    of a photon map pass's `hits_per_pass` hits; seconds a site of a k-nearest query), timed: the
-    least a local estimation batch grows by per photon, and with the kd-tree and the query at
-    each site a photon map pass's least cost (`pm_first_pass_s`).
+def trace_probe(scene, s, caster) -> tuple[float, object]:
+    """(seconds per photon of the photon tracer on this scene, every thread; the second trace's
+    collisions, for `map_probe`), timed: the least a local estimation batch grows by per photon,
+    and with `map_probe`'s numbers a photon map pass's least cost.
 
     The rate is the slope between traces of 2 x TRACE_PROBE / 4 and 2 x TRACE_PROBE photons: one
     trace's time over its photons carries its per-call set-up (on the paper's room 2.6 us a
     photon, the slope 1.05 us, the photon map's passes of 735,000 photons 0.70 us; on the
-    office floor one trace gave 4.1 us against its passes' 0.85 us).
-    The kd-tree and packed rows (`density.photon_rows`, the photon map's own) are timed on the
-    second trace's hits and scaled by n log n: on Sobolev's planes (10 hits a photon) it is more of a pass than the trace."""
-    from .density import photon_rows
-    from .photon_map import PhotonMapSettings
+    office floor one trace gave 4.1 us against its passes' 0.85 us)."""
     from .photon_tracer import PhotonTracer
     from .threads import resolve_threads
 
@@ -463,9 +460,24 @@ def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float, flo
     col = tracer.trace(scene.luminaires, TRACE_PROBE, seed=_pilot_seed(s.seed, 4), batches=2)
     t2 = time.perf_counter()
     rate = max(((t2 - t1) - (t1 - t0)) / (2 * (TRACE_PROBE - small)), 0.25 * (t2 - t1) / (2 * TRACE_PROBE))
+    return rate, col
+
+
+def map_probe(col, s, hits_per_pass: int) -> tuple[float, float]:
+    """(seconds of the kd-tree of a photon map pass's `hits_per_pass` hits; seconds a site of a
+    k-nearest query), timed on the trace probe's collisions `col`: with the tracing rate, a photon
+    map pass's least cost (`pm_first_pass_s`). Timed only where the photon map may be tried: on
+    Sobolev's planes (10 hits a photon) they took 0.15-0.19 s of a 3 s run that never tries it.
+
+    The kd-tree and packed rows (`density.photon_rows`, the photon map's own) are scaled by
+    n log n: on Sobolev's planes they are more of a pass than the trace."""
+    from .density import photon_rows
+    from .photon_map import PhotonMapSettings
+    from .threads import resolve_threads
+
     h = int(col.position_m.shape[0])
     if h < 2:
-        return rate, 0.0, 0.0
+        return 0.0, 0.0
     t3 = time.perf_counter()
     pack, tree = photon_rows(col.position_m, col.normal, col.flux_lm, col.batch)
     kd = time.perf_counter() - t3
@@ -478,7 +490,7 @@ def trace_probe(scene, s, caster, hits_per_pass: int) -> tuple[float, float, flo
     t4 = time.perf_counter()
     tree.query(q, k=k, workers=resolve_threads(s.threads))
     site = (time.perf_counter() - t4) / max(q.shape[0], 1)
-    return rate, kd * (big / h) * math.log(big) / math.log(h), site
+    return kd * (big / h) * math.log(big) / math.log(h), site
 
 
 def _surface_means(scene, r) -> dict:
@@ -572,7 +584,7 @@ def calculate_automatic(scene, s, control, caster, start):
     le_api = dataclasses.replace(s, method="local_estimation", photons=pilot_photons(s.photons),
                                  extra={"batches": PILOT_BATCHES}, target_relative_error=None, time_limit_s=None)  # fmt: skip
     with PreparedLocalEstimation(scene, local_estimation_settings(le_api), control.stage(0.0, 0.05), caster) as prep:
-        le_pilot, first = local_estimation_pilot(prep, s, control.stage(0.0, 0.1), threads)
+        le_pilot, first, probe = local_estimation_pilot(prep, s, control.stage(0.0, 0.1), threads)
         # local estimation at its most optimistic (a batch's time grows by its tracing alone): the
         # photon map is compared with it (its second pilot, the batch law at a second size, is
         # measured only if it goes on: on the paper's room that saved 2 s of a 15 s run)
@@ -581,13 +593,20 @@ def calculate_automatic(scene, s, control, caster, start):
         preds = {"local_estimation": le_pred}
         # the photon map's first pass is its pilot, and the start of its final run
         # its first pass's least cost: tracing a pass of photons and the kd-tree of their hits
-        lower = le_pilot.pass_photons * le_pilot.per_photon_s + le_pilot.per_pass_s
+        # (timed, with a site's neighbour query, only where tracing alone leaves it a chance)
         at_need = float(le_pred.extra.get("seconds_at_need", le_pred.seconds))
+        lower, what = le_pilot.pass_photons * le_pilot.per_photon_s, ""
+        if lower <= PM_PILOT_SHARE * at_need:
+            kd_s, site_s = map_probe(probe, s, PM_HITS_PER_PASS)
+            le_pilot = dataclasses.replace(le_pilot, per_pass_s=kd_s, per_site_s=site_s)
+            pilots["local_estimation"] = le_pilot
+            lower, what = lower + kd_s, " and the kd-tree of their hits"
+        del probe
         budget = PM_PILOT_SHARE * le_pred.seconds
         pm_result, note, pm_pilot_s = None, "", 0.0
         if lower > PM_PILOT_SHARE * at_need:
-            note = (f"the photon map was not tried: its first pass alone (tracing {le_pilot.pass_photons:,} photons "
-                    f"and the kd-tree of their hits, at least {lower:.2g} s) would take more than "
+            note = (f"the photon map was not tried: its first pass alone (tracing {le_pilot.pass_photons:,} photons"
+                    f"{what}, at least {lower:.2g} s) would take more than "
                     f"{100 * PM_PILOT_SHARE:.0f} % of local estimation's {at_need:.3g} s at the pilot's need")  # fmt: skip
         else:
             left = None if s.time_limit_s is None else max(float(s.time_limit_s) - (time.perf_counter() - start), 0.0)
@@ -749,5 +768,5 @@ def _reason(method: str, le: Prediction, pm: Prediction | None, target: float | 
     return f"after the photon map's first pass, local estimation is predicted to reach {what} first: {le_txt}, against {pm_txt}"
 
 
-__all__ = ["Pilot", "Prediction", "calculate_automatic", "le_plan", "noisy_worst_variance", "pm_first_pass_s", "pm_plan",
+__all__ = ["Pilot", "Prediction", "calculate_automatic", "le_plan", "noisy_worst_variance", "map_probe", "pm_first_pass_s", "pm_plan",
            "predict"]
