@@ -28,8 +28,11 @@ pilot computes is thrown away that the final run could use:
    (the PPPM law, pass p's variance v / (m s_p^2), v from the pass's points pooled over 8
    neighbours), each as long as the first. Once final gathering is set up (its sites known),
    a first pass whose least cost (`pm_first_pass_s`: photons, kd-tree, a gather ray, the
-   tangent boundary probes and a k-nearest query at every site) would run past that share is not begun (on the
-   64-room floor that saved the 3.3 s a first pass stopped at its budget cost). It goes on if predicted faster than local
+   tangent boundary probes and a k-nearest query at every site) would run past that share is
+   not begun (on the 64-room floor that saved the 3.3 s a first pass stopped at its budget
+   cost), and one begun may run to `PM_OVERRUN` x that least cost where that is longer than
+   the share (the paper's room: a pass stopped at 1.75 s left local estimation to run 20.5 s
+   where the photon map took 13.3 s). It goes on if predicted faster than local
    estimation by more than `TIE_MARGIN` (remaining seconds: what the pilots cost is spent
    either way), local estimation taken at its largest need factor; else it stops.
 3. Otherwise local estimation's final run on the prepared run, with the target, stopping once
@@ -90,6 +93,9 @@ SECOND_BATCHES = 4
 #: time (it is stopped there, or not tried where tracing its photons alone would take longer):
 #: lost where local estimation wins, so it bounds what the choice costs
 PM_PILOT_SHARE = 0.25
+#: a first pass begun (its least cost within that share) may run to this multiple of its least
+#: cost (`pm_first_pass_s`) before it is stopped, where that is past the share
+PM_OVERRUN = 2.0
 #: local estimation's need, as multiples of the pilot's prediction, its batch size is chosen for:
 #: the needs of the fixed runs were 0.2x to 3x the pilot's on Sobolev's 21 points (9 seeds; a
 #: rare large term in 8 small batches makes the worst point's variance high) and 2x to 6x on
@@ -368,6 +374,10 @@ class _Budgeted(ForwardingControl):
     def lift(self) -> None:
         self.deadline = math.inf
 
+    def extend(self, deadline: float) -> None:
+        """Stop no sooner than `deadline` (a perf_counter time)."""
+        self.deadline = max(self.deadline, deadline)
+
     def check(self) -> None:
         self.parent.check()
         if time.perf_counter() > self.deadline:
@@ -632,6 +642,10 @@ def calculate_automatic(scene, s, control, caster, start):
                             f"{spent:.2g} s of set-up, past {budget:.3g} s ({100 * PM_PILOT_SHARE:.0f} % of local "
                             f"estimation's predicted {le_pred.seconds:.3g} s at best)")  # fmt: skip
                     raise _Abandon()
+                # begun: it may run to PM_OVERRUN x its least cost, past the budget if need be (the
+                # room's passes took 1.2-1.7x theirs; stopped at a budget it was predicted to fit,
+                # a pass is all lost, and the choice is then made without it)
+                guard.extend(time.perf_counter() + PM_OVERRUN * least)
 
             def decide(info):
                 nonlocal pm_pilot_s
@@ -654,8 +668,9 @@ def calculate_automatic(scene, s, control, caster, start):
                                                 checkpoint=decide, setup_checkpoint=setup)  # fmt: skip
             except _Deadline:
                 pm_pilot_s = time.perf_counter() - pm_t0
-                note = (f"the photon map's first pass ran past {budget:.3g} s ({100 * PM_PILOT_SHARE:.0f} % of local "
-                        f"estimation's predicted {le_pred.seconds:.3g} s at best) and was stopped")  # fmt: skip
+                over = "" if guard.deadline <= pm_t0 + budget + 1e-9 else f", or {PM_OVERRUN:g}x its least cost"
+                note = (f"the photon map's first pass ran past {guard.deadline - pm_t0:.3g} s ({100 * PM_PILOT_SHARE:.0f} % "
+                        f"of local estimation's predicted {le_pred.seconds:.3g} s at best{over}) and was stopped")  # fmt: skip
             except _Abandon:
                 pass
             pm_s = time.perf_counter() - pm_t0

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 import pytest
@@ -273,12 +274,18 @@ def test_photon_map_first_pass_is_not_begun_when_its_least_cost_is_past_its_budg
     assert f"{sites:,} sites" in info["reason"] and info["pilots"]["photon_map"]["sites"] == sites > 0
     assert "first_pass_s" not in info["pilots"]["photon_map"] and "photon_map" not in info["predictions"]
     seen.clear()
-    monkeypatch.setattr(A, "pm_first_pass_s", lambda *a: least(*a, 0.0))
+    extended = []
+    real_extend = A._Budgeted.extend
+    monkeypatch.setattr(A._Budgeted, "extend", lambda self, t: extended.append(t - time.perf_counter()) or real_extend(self, t))
+    monkeypatch.setattr(A, "pm_first_pass_s", lambda *a: least(*a, 0.25))
     r = calculate(scene, s)
     info = r.stats["automatic"]
     # begun: it ended the run (its first pass met 5 %) or was decided on after it
     assert len(seen) == 1 and "not begun" not in info["reason"]
     assert r.method == "photon_map" or info["pilots"]["photon_map"]["first_pass_s"] > 0.0
+    # and given PM_OVERRUN x its least cost before a stop
+    (ahead,) = extended
+    assert 0.0 < ahead <= A.PM_OVERRUN * 0.25 and ahead > A.PM_OVERRUN * 0.25 - 0.1
 
 
 def test_pm_first_pass_least_cost_adds_the_sites_rays_and_queries():
