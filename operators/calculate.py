@@ -193,7 +193,7 @@ class CalculationSession:
             s.status, s.progress = f"Failed: {message}", 0.0
             return JobState.FAILED, message, []
         solver_checks = solver_records(getattr(result, "stats", None))
-        warnings = warnings + [r.line() for r in solver_checks]
+        warnings = warnings + [r.text() for r in solver_checks]  # reported as warnings: no "WARNING:" of their own
         checks = list(self.exported.checks) + solver_checks
         LAST_RUN.clear()
         LAST_RUN.update(

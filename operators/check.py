@@ -46,7 +46,7 @@ class LUCERNA_OT_check_scene(bpy.types.Operator):
         remember(context.scene.name, records)
         for r in records:
             if r.severity == "WARNING":
-                self.report({"WARNING"}, r.line())
+                self.report({"WARNING"}, r.text())
         n = counts(records)
         if n["ERROR"]:
             self.report({"ERROR"}, next(r.message for r in records if r.severity == "ERROR"))

@@ -42,9 +42,10 @@ class CheckRecord:
     def to_json(self) -> dict:
         return asdict(self)
 
-    def line(self) -> str:
+    def text(self) -> str:
+        """The record without its severity: for a report that gives the severity itself."""
         where = f"{self.category} '{self.name}'" if self.name else self.category
-        return f"{self.severity}: {where}: {self.message}"
+        return f"{where}: {self.message}"
 
 
 def solver_records(stats) -> list[CheckRecord]:

@@ -330,6 +330,9 @@ def test_solver_warnings_join_the_check(build):
     assert find(checks, "WARNING", "solver", "lamp", "buried 0.1 mm")
     assert find(checks, "WARNING", "solver", "", "plain")
     assert any("buried" in w for w in warnings)
+    # reported as warnings (Blender and batch.py say "Warning:"), so no severity of their own
+    assert "solver 'lamp': buried 0.1 mm inside 'ceiling'" in warnings and "solver: plain" in warnings
+    assert not [w for w in warnings if w.startswith("WARNING")]
     # and a solver without the list is fine
     session = calc.CalculationSession(bpy.context)
     session.run_blocking(bpy.context)
