@@ -515,18 +515,19 @@ class PhotonMap:
         """One chunk of `estimate`: (idx, complete rows, their (len(idx), batches) sums, rows whose
         kq nearest photons did not reach their radius (asked again with more), neighbours seen)."""
         ri = r[idx]
-        bound = float(ri.max()) * np.sqrt(1.0 + self.tau**2) * 1.0001
+        reach = ri * np.sqrt(1.0 + self.tau**2)  # radius r in the plane, tau r off it
+        bound = float(reach.max()) * 1.0001
         self.check()
         d, i = self.tree.query(y[idx], k=int(min(kq, self.count)), distance_upper_bound=bound,
                                workers=block_share(self.workers))  # fmt: skip
         if d.ndim == 1:
             d, i = d[:, None], i[:, None]
-        truncated = np.isfinite(d[:, -1]) & (d[:, -1] <= ri * np.sqrt(1.0 + self.tau**2))
+        truncated = np.isfinite(d[:, -1]) & (d[:, -1] <= reach)
         if kq >= self.count:
             truncated[:] = False
         keep = ~truncated
         # only the neighbours within the point's own reach
-        rows, cols = np.nonzero(d <= (ri * np.sqrt(1.0 + self.tau**2))[:, None])
+        rows, cols = np.nonzero(d <= reach[:, None])
         q = self.pack[i[rows, cols]]
         nr = n[idx][rows]
         yn = np.einsum("ij,ij->i", y[idx], n[idx])
